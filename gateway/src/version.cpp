@@ -1,0 +1,7 @@
+#include "anglegw/gateway/version.hpp"
+
+namespace anglegw::gateway {
+
+const char* version() { return ANGLEGW_VERSION; }
+
+}  // namespace anglegw::gateway

@@ -1,0 +1,1 @@
+namespace anglegw {}  // placeholder until the library's first component lands
