@@ -20,7 +20,7 @@ foreach(component dbc protocol calib gateway)
       add_dependencies(unit_${component} anglegw)
     endif()
     gtest_discover_tests(unit_${component} DISCOVERY_MODE PRE_TEST
-      PROPERTIES LABELS unit TIMEOUT 300)
+      PROPERTIES LABELS unit TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endif()
 endforeach()
 
@@ -31,5 +31,5 @@ if(vcan_sources)
   target_link_libraries(vcan_tests PRIVATE anglegw_gateway anglegw_test_support)
   add_dependencies(vcan_tests anglegw)
   gtest_discover_tests(vcan_tests DISCOVERY_MODE PRE_TEST
-    PROPERTIES LABELS vcan TIMEOUT 600 RUN_SERIAL TRUE)
+    PROPERTIES LABELS vcan TIMEOUT 600 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()

@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# The README's test command: every test of the project, as CI runs it.
+#   1. install missing Debian packages
+#   2. `ci` preset (gcc, -Werror): unit tests natively, vcan tests on vcan (native or User-Mode Linux)
+#   3. `asan` preset (clang ASan+UBSan): unit tests natively, each fuzzer for FUZZ_SECONDS
+#   4. `ubsan` preset (clang UBSan): vcan tests again (ASan cannot map its shadow memory inside UML)
+# Exits non-zero on any failure and prints the total time.
+set -uo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+start=$(date +%s)
+fuzz_seconds=${FUZZ_SECONDS:-60}
+jobs=${JOBS:-$(nproc)}
+logs=$(mktemp -d /tmp/anglegw-test.XXXXXX)
+failures=()
+passed_total=0 failed_total=0
+
+step() { printf '\n=== %s (%ds)\n' "$1" $(( $(date +%s) - start )); }
+
+bash vcan-scripts/install-deps.sh || { echo "test.sh: installing dependencies failed" >&2; exit 3; }
+
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+
+build() {  # build PRESET [TARGETS...]
+  local preset=$1; shift
+  local targets=()
+  [ $# -gt 0 ] && targets=(--target "$@")
+  cmake --preset "$preset" "${launcher[@]}" > "$logs/configure-$preset.log" 2>&1 \
+    || { cat "$logs/configure-$preset.log"; return 1; }
+  cmake --build --preset "$preset" -j "$jobs" "${targets[@]}" 2>&1 | tail -n 40 | grep -v '^\[' ; return "${PIPESTATUS[0]}"
+}
+
+run_ctest() {  # run_ctest NAME [prefix command...] -- CTEST ARGS
+  local name=$1; shift
+  local prefix=()
+  while [ "$1" != "--" ]; do prefix+=("$1"); shift; done; shift
+  "${prefix[@]}" ctest "$@" --output-on-failure 2>&1 | tee "$logs/$name.log"
+  local rc=${PIPESTATUS[0]}
+  local summary
+  summary=$(grep -E 'tests passed, [0-9]+ tests? failed out of [0-9]+' "$logs/$name.log" | tail -n 1)
+  if [ -z "$summary" ]; then
+    echo "test.sh: $name: ctest printed no summary (no tests ran?)"; failures+=("$name"); return
+  fi
+  local failed total
+  failed=$(sed -E 's/.* ([0-9]+) tests? failed out of ([0-9]+).*/\1/' <<<"$summary")
+  total=$(sed -E 's/.* failed out of ([0-9]+).*/\1/' <<<"$summary")
+  local skipped
+  skipped=$(grep -c -E '\*\*\*Skipped' "$logs/$name.log" || true)
+  passed_total=$(( passed_total + total - failed - skipped ))
+  failed_total=$(( failed_total + failed ))
+  if [ "$total" -eq 0 ]; then echo "test.sh: $name: no tests found"; failures+=("$name"); fi
+  [ "$rc" -eq 0 ] || failures+=("$name")
+}
+
+step "build: ci preset (gcc, warnings as errors)"
+if build ci; then
+  step "unit tests (ci, native)"
+  run_ctest unit-ci -- --test-dir build/ci -L unit -j "$jobs"
+  step "vcan tests (ci, on vcan)"
+  run_ctest vcan-ci vcan-scripts/vcan-run.sh -- --test-dir build/ci -L vcan
+else
+  failures+=("build-ci")
+fi
+
+step "build: asan preset (clang, ASan+UBSan, fuzzers)"
+if build asan; then
+  step "unit tests (asan, native)"
+  run_ctest unit-asan -- --test-dir build/asan -L unit -j "$jobs"
+  step "fuzzers (asan, ${fuzz_seconds}s each)"
+  fuzz_pids=()
+  for fuzzer in build/asan/fuzz/*_fuzz; do
+    [ -x "$fuzzer" ] || continue
+    name=$(basename "$fuzzer")
+    work="$logs/fuzz-$name"; mkdir -p "$work/corpus"
+    seeds=("$work/corpus")
+    [ -d "fuzz/corpus/$name" ] && seeds+=("fuzz/corpus/$name")
+    case "$name" in dbc_*) [ -d ../shared/dbc-corpus/cantools ] && seeds+=(../shared/dbc-corpus/cantools) ;; esac
+    ( "$fuzzer" -max_total_time="$fuzz_seconds" -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/" \
+        "${seeds[@]}" > "$work/log" 2>&1 && echo "fuzz $name: ok, $(grep -o 'stat::number_of_executed_units: [0-9]*' "$work/log" | awk '{print $2}') runs" \
+      || { echo "fuzz $name: FAILED"; tail -n 40 "$work/log"; exit 1; } ) &
+    fuzz_pids+=($!)
+  done
+  for pid in "${fuzz_pids[@]}"; do wait "$pid" || failures+=("fuzz"); done
+  [ ${#fuzz_pids[@]} -gt 0 ] || echo "test.sh: no fuzzers built yet"
+else
+  failures+=("build-asan")
+fi
+
+step "build: ubsan preset (clang, UBSan alone) for the vcan tests"
+if build ubsan vcan_tests anglegw; then
+  step "vcan tests (ubsan, on vcan)"
+  run_ctest vcan-ubsan vcan-scripts/vcan-run.sh -- --test-dir build/ubsan -L vcan
+else
+  failures+=("build-ubsan")
+fi
+
+elapsed=$(( $(date +%s) - start ))
+echo
+printf 'test.sh: total time %dm%02ds\n' $((elapsed / 60)) $((elapsed % 60))
+if [ ${#failures[@]} -gt 0 ]; then
+  echo "test.sh: FAILED: ${failures[*]} (logs in $logs)"
+  echo "$passed_total passed, $failed_total failed"
+  exit 1
+fi
+echo "$passed_total passed, $failed_total failed"
+rm -rf "$logs"
