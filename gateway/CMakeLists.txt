@@ -1,6 +1,13 @@
 # The daemon pipeline, config and the one CLI `anglegw` with its subcommands.
 file(GLOB ANGLEGW_GATEWAY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(anglegw_gateway STATIC ${ANGLEGW_GATEWAY_SOURCES})
+# The shipped DBC is compiled in, so `anglegw run` works with no files beside it.
+set(ANGLEGW_EMBEDDED_DBC ${CMAKE_CURRENT_BINARY_DIR}/embedded_anglegw_dbc.cpp)
+add_custom_command(OUTPUT ${ANGLEGW_EMBEDDED_DBC}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${ANGLEGW_SOURCE_DIR}/dbc/anglegw.dbc -DOUTPUT=${ANGLEGW_EMBEDDED_DBC}
+          -DNAMESPACE=anglegw::gateway -DFUNCTION=embedded_anglegw_dbc -P ${ANGLEGW_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${ANGLEGW_SOURCE_DIR}/dbc/anglegw.dbc ${ANGLEGW_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding dbc/anglegw.dbc")
+add_library(anglegw_gateway STATIC ${ANGLEGW_GATEWAY_SOURCES} ${ANGLEGW_EMBEDDED_DBC})
 target_include_directories(anglegw_gateway PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(anglegw_gateway PUBLIC
   ANGLEGW_VERSION="${PROJECT_VERSION}"

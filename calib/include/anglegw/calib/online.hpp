@@ -1,0 +1,119 @@
+#pragma once
+// Online (reference-free) estimators, fed with raw samples while the sensor turns. Both start from
+// an EOL CalibrationSet and report their result as an OnlineState (a delta to the EOL set at the
+// window's temperature) to pass to Corrector::set_online() and to the store. add() never allocates.
+// The zero (φy) is unobservable without a reference and is kept from the EOL set.
+
+#include <anglegw/calib/apply.hpp>
+#include <anglegw/calib/model.hpp>
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace anglegw::calib {
+
+struct OnlineUpdate {
+  CalibStatus status = CalibStatus::kPending;  // kOk when this sample produced an accepted update
+  bool updated = false;
+  double coverage_deg = 0.0;         // arc covered since the last update
+  double quality = 0.0;              // 0..1 (see docs/calibration.md); of the update when updated
+  double predicted_error_deg = 0.0;  // RLS: predicted angle error RMS of the estimate
+};
+
+// Limits on what an online update may do, as fractions of the EOL amplitude A = √(Ax·Ay) and degrees.
+struct OnlineBounds {
+  double max_offset_step = 0.05;      // per update: |ΔO| <= 5% A (the step is clamped)
+  double max_amplitude_step = 0.05;   // per update: |ΔA|/A <= 5%
+  double max_phase_step_deg = 2.0;    // per update: |Δ(Δφ)| <= 2°
+  double max_offset_dev = 0.25;       // from EOL: rejected (kOutOfBounds) beyond 25% A
+  double max_amplitude_dev = 0.30;    // from EOL: 30%
+  double max_phase_dev_deg = 10.0;    // from EOL: 10°
+};
+
+inline constexpr std::size_t kMaxSectors = 72;
+
+struct MinMaxOptions {
+  double blend = 0.25;                // IIR weight of a new window estimate (1 = replace)
+  double quadrant_window_deg = 2.0;   // samples within ±this of 45/135/225/315° feed M45..M315
+  double temperature_gate_c = 5.0;
+  OnlineBounds bounds;
+};
+
+// The seed's method: min/max of x and y over a full turn give offsets and amplitudes; the magnitudes
+// M of the normalised signals at 45/135/225/315° give Δφ = 2·atan2(M45 − M135, M45 + M135) (M45 and
+// M225 averaged, M135 and M315 averaged). Window estimates are blended into the active set by IIR.
+class MinMaxEstimator {
+ public:
+  explicit MinMaxEstimator(const CalibrationSet& base, const MinMaxOptions& options = {});
+  OnlineUpdate add(double x, double y, double temperature_c) noexcept;
+  [[nodiscard]] const OnlineState& state() const noexcept { return state_; }
+  [[nodiscard]] SensorParams params() const noexcept;  // active parameters at the last temperature
+  void reset() noexcept;                               // restart the window (keeps the state)
+
+ private:
+  void start_window() noexcept;
+  std::array<TemperaturePoint, kMaxTemperaturePoints> base_{};
+  std::size_t base_count_ = 0;
+  MinMaxOptions options_;
+  OnlineState state_{};
+  double last_temperature_c_ = 25.0;
+  // window
+  double x_min_ = 0.0, x_max_ = 0.0, y_min_ = 0.0, y_max_ = 0.0;
+  double t_min_ = 0.0, t_max_ = 0.0, t_sum_ = 0.0;
+  std::uint64_t n_ = 0;
+  std::array<double, 4> m_sum_{};
+  std::array<std::uint32_t, 4> m_n_{};
+  std::uint64_t sector_mask_ = 0;  // 36 sectors of 10°
+};
+
+struct RlsOptions {
+  std::size_t sectors = 36;               // angular sectors (360/sectors degrees each), <= kMaxSectors
+  double forgetting = 0.0;                // weight kept of a sector's previous passes when revisited
+  double min_update_coverage_deg = 270.0; // fresh sectors needed since the last update
+  double min_coverage_deg = 180.0;        // never update below this (kInsufficientCoverage)
+  double temperature_gate_c = 5.0;        // pause when T moved more than this within the window
+  double max_condition = 1e8;             // of the (normalised) 5×5 normal equations
+  std::size_t min_samples_per_sector = 1;
+  OnlineBounds bounds;
+};
+
+// Recursive least squares on the Heydemann conic A·x² + B·y² + C·xy + D·x + E·y = 1 in coordinates
+// normalised by the EOL set. Statistics are kept per angular sector and each sector weighs the same
+// in the fit, so dwelling near one angle cannot wind up the estimate; an update is computed when at
+// least min_update_coverage_deg of sectors were refreshed since the previous one. A new pass through a
+// sector (previous passes weighted by `forgetting`) starts only after the angle was at least two
+// sectors away, so noise jitter at a sector boundary does not restart passes.
+class RlsConicEstimator {
+ public:
+  explicit RlsConicEstimator(const CalibrationSet& base, const RlsOptions& options = {});
+  OnlineUpdate add(double x, double y, double temperature_c) noexcept;
+  [[nodiscard]] const OnlineState& state() const noexcept { return state_; }
+  [[nodiscard]] SensorParams params() const noexcept;
+  [[nodiscard]] const OnlineUpdate& last_update() const noexcept { return last_; }
+  void reset() noexcept;  // forget all sector statistics (keeps the state)
+
+ private:
+  OnlineUpdate try_update() noexcept;
+  struct Sector {
+    std::array<double, 15> hh{};  // upper triangle of Σ h·hᵀ, h = (u², v², uv, u, v)
+    std::array<double, 5> h{};    // Σ h (right-hand side: target 1)
+    double w = 0.0;               // Σ weights
+    std::uint32_t n = 0;          // samples of the current pass
+    bool fresh = false;           // refreshed since the last update
+    bool armed = true;            // the angle has been >= 2 sectors away since the last pass
+  };
+  std::array<TemperaturePoint, kMaxTemperaturePoints> base_{};
+  std::size_t base_count_ = 0;
+  RlsOptions options_;
+  OnlineState state_{};
+  OnlineUpdate last_{};
+  std::array<Sector, kMaxSectors> sectors_{};
+  std::size_t last_sector_ = kMaxSectors;
+  double norm_ox_ = 0.0, norm_oy_ = 0.0, norm_scale_ = 1.0;  // u = (x − ox)/scale
+  double t_min_ = 0.0, t_max_ = 0.0, t_sum_ = 0.0;
+  std::uint64_t t_n_ = 0;
+  double last_temperature_c_ = 25.0;
+};
+
+}  // namespace anglegw::calib

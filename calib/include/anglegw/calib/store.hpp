@@ -1,0 +1,72 @@
+#pragma once
+// Versioned JSON calibration store, one file per sensor. Writes are atomic (temporary file, fsync,
+// backup hard link, rename, directory fsync); loads validate schema, ranges and a CRC-32 checksum and
+// fall back to the last good copy (FILE.bak) with a warning returned to the caller.
+
+#include <anglegw/calib/apply.hpp>
+#include <anglegw/calib/model.hpp>
+#include <anglegw/common/result.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace anglegw::calib {
+
+inline constexpr int kStoreSchemaVersion = 1;
+inline constexpr std::string_view kStoreSchemaName = "anglegw-calibration";
+
+struct EolRecord {
+  std::string method = "nllsq";  // "nllsq", "dft", "ellipse", "manual"
+  double temperature_c = 25.0;
+  std::string date;              // ISO 8601, UTC
+  std::uint64_t sample_count = 0;
+  double residual_rms_deg = 0.0;
+  double residual_peak_deg = 0.0;
+  SensorParams params;           // harmonics stored when non-zero
+};
+
+struct SensorCalibration {
+  std::string sensor_id;
+  std::vector<EolRecord> eol;    // one per temperature
+  OnlineState online;
+  double zero_offset_deg = 0.0;
+  std::int64_t turn_count = 0;   // persisted multi-turn state of the gateway
+  double angle_deg = 0.0;        // multi-turn angle (before the zero offset) at the last save
+  bool has_turn_state = false;   // turn_count/angle_deg were written by a gateway (not just an EOL run)
+  RadiusBand radius_band;
+  bool harmonic_correction = true;
+
+  [[nodiscard]] CalibrationSet to_set() const;
+};
+
+// JSON text with the checksum field set; parse checks schema, version, ranges and checksum (kCorrupt).
+[[nodiscard]] std::string serialize_calibration(const SensorCalibration& calibration);
+Result<SensorCalibration, CalibError> parse_calibration(std::string_view text);
+
+// Called at each stage of save(): "tmp_written" (after fsync of the temporary file), "backup_linked",
+// "renamed", "dir_synced". Tests use it to pause or kill a writer between write and rename.
+struct StoreHooks {
+  std::function<void(std::string_view stage)> on_stage;
+};
+
+[[nodiscard]] std::filesystem::path backup_path(const std::filesystem::path& path);
+[[nodiscard]] std::filesystem::path temporary_path(const std::filesystem::path& path);
+
+Result<void, CalibError> save_calibration(const std::filesystem::path& path, const SensorCalibration& calibration,
+                                          const StoreHooks& hooks = {});
+
+struct LoadedCalibration {
+  SensorCalibration calibration;
+  std::filesystem::path source;        // the file actually read
+  bool from_backup = false;
+  std::vector<std::string> warnings;   // log lines for the caller, e.g. why the main file was rejected
+};
+
+// kNotFound when neither file exists, kCorrupt when neither is valid (message lists both reasons).
+Result<LoadedCalibration, CalibError> load_calibration(const std::filesystem::path& path);
+
+}  // namespace anglegw::calib

@@ -1,0 +1,188 @@
+#pragma once
+// Compiled signal codec. Codec(db) compiles, once, a per-signal extraction plan (byte window,
+// shift, mask, sign extension, scaling) for every message; decode and encode then run without
+// per-bit loops and without heap allocation. Lookup by (id, extended) is O(1).
+//
+//   anglegw::dbc::Codec codec(db);                      // db must outlive codec, unmodified
+//   const auto* mc = codec.find(0x25, false);           // nullptr if unknown
+//   std::array<anglegw::dbc::DecodedSignal, 64> out;   // >= mc->signal_count()
+//   auto r = mc->decode(frame.payload(), out);          // out[i] <-> mc->message().signals[i]
+//   if (out[0].present) use(out[0].physical.as_double());
+//
+// Physical values follow cantools exactly: factor 1 and offset 0 -> the raw value; factor and
+// offset both integral -> exact integer arithmetic (int64/uint64, 64-bit values survive);
+// otherwise the double `raw * factor + offset` (one multiply then one add, no FMA). Float
+// signals: the IEEE value (float32 widened), then scaled unless factor 1 / offset 0.
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "anglegw/dbc/database.hpp"
+
+namespace anglegw::dbc {
+
+// A number that is an exact int64, an exact uint64 or a double.
+struct Value {
+  enum class Kind : std::uint8_t { kInt, kUint, kDouble };
+  Kind kind = Kind::kInt;
+  union {
+    std::int64_t i = 0;
+    std::uint64_t u;
+    double d;
+  };
+
+  static constexpr Value from_int(std::int64_t v) { Value x; x.kind = Kind::kInt; x.i = v; return x; }
+  static constexpr Value from_uint(std::uint64_t v) { Value x; x.kind = Kind::kUint; x.u = v; return x; }
+  static constexpr Value from_double(double v) { Value x; x.kind = Kind::kDouble; x.d = v; return x; }
+  [[nodiscard]] constexpr bool is_integer() const { return kind != Kind::kDouble; }
+  [[nodiscard]] constexpr double as_double() const {
+    return kind == Kind::kInt ? static_cast<double>(i) : kind == Kind::kUint ? static_cast<double>(u) : d;
+  }
+};
+
+// One decoded signal. `present` is false for a signal outside the active multiplexer branch or
+// not fully contained in a short frame; raw and physical are then unspecified.
+struct DecodedSignal {
+  Value raw;       // kInt (signed), kUint (unsigned) or kDouble (float signals)
+  Value physical;  // see the header comment
+  bool present = false;
+};
+
+// DecodeResult::flags bits.
+enum DecodeFlag : std::uint8_t {
+  kDecodeShortFrame = 1u << 0,         // payload shorter than the message: some signals missing
+  kDecodeUnknownMultiplexer = 1u << 1, // a multiplexor's value selects no signal
+  kDecodeLongFrame = 1u << 2,          // payload longer than the message (decoded normally)
+};
+
+struct DecodeResult {
+  std::uint8_t flags = 0;     // DecodeFlag bits
+  std::uint16_t present = 0;  // number of signals decoded
+  [[nodiscard]] bool complete() const { return (flags & (kDecodeShortFrame | kDecodeUnknownMultiplexer)) == 0; }
+};
+
+// Input of one signal to encode.
+struct EncodeValue {
+  enum class Kind : std::uint8_t { kUnset, kPhysical, kRaw };
+  Kind kind = Kind::kUnset;
+  Value value;  // physical value (kPhysical) or raw value (kRaw; for float signals the float value)
+  static EncodeValue physical(Value v) { return {Kind::kPhysical, v}; }
+  static EncodeValue physical(double v) { return {Kind::kPhysical, Value::from_double(v)}; }
+  static EncodeValue raw(Value v) { return {Kind::kRaw, v}; }
+};
+
+enum class RangePolicy : std::uint8_t {
+  kError,  // out of range -> EncodeStatus::kOutOfRange (default)
+  kClamp,  // clamp to the physical range (if declared) and to the raw range of the bits
+  kWrap,   // ignore the physical range; keep the low `length` bits of the raw value
+};
+enum class MissingPolicy : std::uint8_t {
+  kError,       // an active signal without a value -> kMissingSignal (default)
+  kStartValue,  // use GenSigStartValue, else raw 0
+};
+
+struct EncodeOptions {
+  RangePolicy range = RangePolicy::kError;
+  bool check_physical_range = true;  // check [min|max] when declared (not [0|0])
+  MissingPolicy missing = MissingPolicy::kError;
+};
+
+enum class EncodeStatus : std::uint8_t {
+  kOk,
+  kOutOfRange,      // value outside the physical or raw range (policy kError)
+  kNotANumber,      // NaN/Inf for an integer signal
+  kMissingSignal,   // active signal without a value (policy kError)
+  kInactiveSignal,  // a value for a signal outside the selected multiplexer branch
+  kBufferTooSmall,  // payload span shorter than the message length
+};
+
+struct EncodeResult {
+  EncodeStatus status = EncodeStatus::kOk;
+  std::int32_t signal = -1;  // index of the offending signal, -1 if none
+  [[nodiscard]] bool ok() const { return status == EncodeStatus::kOk; }
+};
+[[nodiscard]] std::string_view to_string(EncodeStatus status);
+
+// One signal's compiled extraction plan (implementation detail, exposed for inspection).
+struct SignalPlan {
+  std::uint32_t window = 0;     // first byte of the 8-byte load window
+  std::uint32_t end = 0;        // payload bytes needed to hold the signal (last byte + 1)
+  std::uint64_t mask = 0;       // low `length` bits
+  std::uint8_t shift = 0;       // LE: LSB offset in the window; BE: MSB offset from the window's top
+  std::uint8_t length = 0;      // bits 1..64
+  bool big_endian = false;
+  bool wide = false;            // spans 9 bytes: byte window+8 is needed too
+  bool is_signed = false;
+  bool is_multiplexer = false;
+  std::uint8_t conversion = 0;  // internal conversion kind
+  std::uint8_t value_type = 0;  // ValueType
+  double factor = 1;
+  double offset = 0;
+  std::int64_t int_factor = 1;
+  std::int64_t int_offset = 0;
+  std::int32_t multiplexer = -1;          // index of the selecting multiplexor, -1 if none
+  const MuxRange* mux_ranges = nullptr;   // into the Signal (the Database must outlive the Codec)
+  std::uint32_t mux_count = 0;
+  std::uint32_t selects_first = 0;        // multiplexors: union of the children's ranges in
+  std::uint32_t selects_count = 0;        //   MessageCodec::selector_ranges_
+};
+
+class Codec;
+
+// The compiled plan of one message.
+class MessageCodec {
+ public:
+  [[nodiscard]] const Message& message() const { return *message_; }
+  [[nodiscard]] std::size_t signal_count() const { return plans_.size(); }
+  [[nodiscard]] std::uint32_t length() const { return message_->length; }
+
+  // Decodes every active signal into out[i] (i = index in message().signals). `out` must hold
+  // at least signal_count() entries (extra entries are untouched). Never reads past payload.
+  DecodeResult decode(std::span<const std::uint8_t> payload, std::span<DecodedSignal> out) const noexcept;
+  // One signal, ignoring multiplexing (present = fully inside the payload).
+  [[nodiscard]] DecodedSignal decode_signal(std::span<const std::uint8_t> payload, std::size_t index) const noexcept;
+
+  // Encodes in[i] into payload[0, length()): zero-fills the payload, then sets the signals.
+  // Multiplexors are encoded first; values for signals outside the selected branch are rejected.
+  EncodeResult encode(std::span<const EncodeValue> in, std::span<std::uint8_t> payload,
+                      const EncodeOptions& options = {}) const noexcept;
+  // Sets one signal's bits in an existing payload (other bits unchanged); no mux checks.
+  EncodeResult encode_signal(std::size_t index, const EncodeValue& value, std::span<std::uint8_t> payload,
+                             const EncodeOptions& options = {}) const noexcept;
+  // Physical -> raw bits (masked to the signal length) with rounding and range policy.
+  EncodeResult to_raw(std::size_t index, const EncodeValue& value, std::uint64_t& raw_bits,
+                      const EncodeOptions& options = {}) const noexcept;
+
+  [[nodiscard]] std::span<const SignalPlan> plans() const { return plans_; }
+
+ private:
+  friend class Codec;
+  const Message* message_ = nullptr;
+  std::vector<SignalPlan> plans_;
+  std::vector<std::uint32_t> order_;  // evaluation order: multiplexors before their children
+  std::vector<MuxRange> selector_ranges_;
+  std::uint32_t fast_length_ = 8;     // payloads at least this long take the no-copy path
+  bool multiplexed_ = false;
+};
+
+class Codec {
+ public:
+  Codec() = default;
+  explicit Codec(const Database& db);  // `db` must outlive the Codec and stay unmodified
+
+  [[nodiscard]] const MessageCodec* find(std::uint32_t id, bool extended) const noexcept;  // O(1)
+  [[nodiscard]] const MessageCodec* find(std::string_view name) const noexcept;
+  [[nodiscard]] std::span<const MessageCodec> messages() const { return messages_; }
+
+ private:
+  std::vector<MessageCodec> messages_;
+  std::vector<std::int32_t> standard_;        // 2048 entries: index into messages_ or -1
+  std::vector<std::uint32_t> extended_keys_;  // open addressing, key = id + 1 (0 = empty)
+  std::vector<std::int32_t> extended_index_;
+  std::uint32_t extended_mask_ = 0;
+};
+
+}  // namespace anglegw::dbc

@@ -1,1 +1,0 @@
-namespace anglegw {}  // placeholder until the library's first component lands

@@ -1,0 +1,92 @@
+#pragma once
+// The gateway: the DBCs, one SensorPipeline per configured sensor, and the calibration stores.
+// It routes input frames to their pipeline and collects the frames to send; the live event loop
+// (live.hpp) and the offline replay (replay.hpp) drive the same object, so nothing here knows
+// whether frames come from a socket or a log.
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "anglegw/common/result.hpp"
+#include "anglegw/dbc/codec.hpp"
+#include "anglegw/dbc/database.hpp"
+#include "anglegw/gateway/config.hpp"
+#include "anglegw/gateway/pipeline.hpp"
+#include "anglegw/gateway/store_writer.hpp"
+#include "anglegw/protocol/roles.hpp"
+
+namespace anglegw::gateway {
+
+// A loaded DBC with its compiled codec (stable address: roles point into it).
+struct LoadedDbc {
+  std::string name;
+  dbc::Database database;
+  dbc::Codec codec;
+};
+
+// Loads `path` ("" = the embedded anglegw.dbc); warnings go to `warnings`.
+[[nodiscard]] Result<std::unique_ptr<LoadedDbc>, std::string> load_dbc(const std::string& path, bool strict,
+                                                                       std::vector<std::string>* warnings = nullptr);
+
+// The role map of a sensor: shipped defaults for its number, then the config's overrides.
+[[nodiscard]] Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor);
+
+class Gateway {
+ public:
+  using LogFunction = std::function<void(const std::string& message, bool error)>;
+
+  // Loads the DBCs and calibration stores and builds the pipelines. `persist` false: never write
+  // the stores (replay runs that must not touch a bench's store).
+  [[nodiscard]] static Result<std::unique_ptr<Gateway>, std::string> create(const GatewayConfig& config,
+                                                                            LogFunction log, bool persist = true);
+  ~Gateway();
+
+  // Routes one input frame; appends what it produced to `out`. Frames for no sensor are ignored.
+  void process(const protocol::Frame& frame, OutputBuffer& out) noexcept;
+  // Cyclic frames due at now_ns, of every pipeline.
+  void tick(std::int64_t now_ns, OutputBuffer& out) noexcept;
+  [[nodiscard]] std::int64_t next_deadline_ns() const noexcept;
+  // Posts changed state to the store writer (urgent changes at once, the online state at the
+  // persist interval); call after process()/tick(). Cheap when nothing changed.
+  void persist(std::int64_t now_ns) noexcept;
+  // Writes everything now and waits (shutdown).
+  void flush_stores();
+  // SIGHUP: rebuilds the pipelines from a new config and the stores, keeping their runtime state.
+  // On failure the running gateway is unchanged and the error is returned.
+  [[nodiscard]] Result<void, std::string> reload(const GatewayConfig& config);
+
+  void set_bus_state(BusStateValue state) noexcept;
+  void add_dropped(std::size_t sensor_index, std::uint64_t frames) noexcept;
+
+  // The input ids every pipeline listens to (for the receive filters).
+  [[nodiscard]] std::vector<protocol::FrameKey> input_keys() const;
+  [[nodiscard]] const std::vector<SensorPipeline>& pipelines() const { return pipelines_; }
+  // Which pipeline an output frame came from (by its id), or -1.
+  [[nodiscard]] int sensor_index_of_output(const protocol::Frame& frame) const noexcept;
+  [[nodiscard]] const GatewayConfig& config() const { return config_; }
+  [[nodiscard]] bool any_fd_output() const noexcept;
+  // One JSON object (a line) with every counter: for --stats.
+  [[nodiscard]] std::string stats_json(std::int64_t now_ns) const;
+
+ private:
+  Gateway() = default;
+  struct Build;
+  [[nodiscard]] static Result<Build, std::string> build(const GatewayConfig& config, const LogFunction& log);
+  static bool save_pipeline(void* context, const SensorPipeline& pipeline);
+
+  GatewayConfig config_;
+  LogFunction log_;
+  std::vector<std::unique_ptr<LoadedDbc>> dbcs_;
+  std::vector<std::unique_ptr<protocol::ResolvedRoles>> roles_;
+  std::vector<SensorPipeline> pipelines_;
+  std::vector<std::filesystem::path> store_paths_;
+  std::vector<std::uint64_t> posted_generation_;
+  std::vector<std::int64_t> last_online_post_ns_;
+  std::unique_ptr<StoreWriter> store_writer_;
+};
+
+}  // namespace anglegw::gateway

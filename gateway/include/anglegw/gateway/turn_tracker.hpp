@@ -1,0 +1,60 @@
+#pragma once
+// Multi-turn unwrapping of a single-turn angle, with the restart rules of the gateway:
+// - first start (no stored state): turn 0, the first angle taken in (−180°, 180°];
+// - restart, or an input gap longer than 180° / max rate: the stored (or last) turn is used only
+//   when the new angle lies within ±90° of the stored angle; otherwise the turn is unknown and no
+//   angle is valid until set_zero() (or the reset policy) settles it. A wrong turn is never valid.
+
+#include <cstdint>
+
+namespace anglegw::gateway {
+
+enum class TurnUnknownPolicy : std::uint8_t {
+  kHold,   // stay unknown until SET_ZERO
+  kReset,  // start again at turn 0, as on a first start (flagged once with TURN_UNKNOWN)
+};
+
+struct TurnState {
+  std::int64_t turn_count = 0;
+  double angle_deg = 0.0;  // multi-turn angle before the zero offset
+  friend bool operator==(const TurnState&, const TurnState&) = default;
+};
+
+class TurnTracker {
+ public:
+  explicit TurnTracker(TurnUnknownPolicy policy = TurnUnknownPolicy::kHold) : policy_(policy) {}
+
+  // A restored state from the store: the next update() checks the ±90° rule against it.
+  void restore(const TurnState& state);
+  // After an input gap too long to trust continuity: the next update() re-checks the ±90° rule.
+  void mark_gap();
+
+  struct Update {
+    double angle_deg = 0.0;   // multi-turn angle (before zero offset); meaningful when !turn_unknown
+    bool turn_unknown = false;
+    bool turn_changed = false;  // turn count differs from before this update (persist it)
+    bool settled_by_policy = false;  // kReset just re-based the turn count
+  };
+  // `single_deg`: the calibrated single-turn angle, any range (wrapped internally).
+  Update update(double single_deg);
+
+  // SET_ZERO support: from now on the angle continues from `single_deg` at turn 0; clears unknown.
+  void rebase(double single_deg);
+
+  [[nodiscard]] bool has_angle() const { return has_angle_; }
+  [[nodiscard]] bool turn_unknown() const { return unknown_; }
+  [[nodiscard]] TurnState state() const { return {turn_count_, angle_deg_}; }
+
+ private:
+  TurnUnknownPolicy policy_;
+  bool has_angle_ = false;       // angle_deg_ is a trusted continuous angle
+  bool check_pending_ = false;   // next update must pass the ±90° rule against angle_deg_
+  bool unknown_ = false;
+  double angle_deg_ = 0.0;
+  std::int64_t turn_count_ = 0;
+};
+
+// (−180, 180]
+[[nodiscard]] double wrap_angle_deg(double angle_deg);
+
+}  // namespace anglegw::gateway

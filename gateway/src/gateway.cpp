@@ -1,0 +1,298 @@
+#include "anglegw/gateway/gateway.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <limits>
+
+#include "anglegw/dbc/parser.hpp"
+#include "anglegw/gateway/embedded_dbc.hpp"
+
+namespace anglegw::gateway {
+
+Result<std::unique_ptr<LoadedDbc>, std::string> load_dbc(const std::string& path, bool strict,
+                                                         std::vector<std::string>* warnings) {
+  dbc::ParseOptions options;
+  options.strict = strict;
+  auto database = path.empty() ? dbc::parse_string(embedded_anglegw_dbc(), options, kEmbeddedDbcName)
+                               : dbc::load_file(path, options);
+  if (!database) return unexpected(database.error().to_string());
+  auto loaded = std::make_unique<LoadedDbc>();
+  loaded->name = path.empty() ? std::string(kEmbeddedDbcName) : path;
+  loaded->database = std::move(database.value());
+  loaded->codec = dbc::Codec(loaded->database);  // after the move: the codec points into it
+  if (warnings) {
+    for (const auto& warning : loaded->database.warnings) warnings->push_back(warning.to_string());
+  }
+  return loaded;
+}
+
+Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor) {
+  protocol::RoleMap map = protocol::default_role_map(sensor.number);
+  for (const auto& [key, spec] : sensor.roles) {
+    if (auto applied = protocol::apply_role_spec(map, key, spec); !applied) {
+      return unexpected("sensor " + std::to_string(sensor.number) + ": roles." + key + ": " + applied.error());
+    }
+  }
+  for (const auto& [key, spec] : sensor.e2e) {
+    if (auto applied = protocol::apply_e2e_spec(map, key, spec); !applied) {
+      return unexpected("sensor " + std::to_string(sensor.number) + ": e2e." + key + ": " + applied.error());
+    }
+  }
+  return map;
+}
+
+struct Gateway::Build {
+  std::vector<std::unique_ptr<LoadedDbc>> dbcs;
+  std::vector<std::unique_ptr<protocol::ResolvedRoles>> roles;
+  std::vector<SensorPipeline> pipelines;
+  std::vector<std::filesystem::path> store_paths;
+  std::vector<calib::SensorCalibration> store_contents;
+};
+
+Result<Gateway::Build, std::string> Gateway::build(const GatewayConfig& config, const LogFunction& log) {
+  Build build;
+  std::vector<std::string> warnings;
+  auto main_dbc = load_dbc(config.dbc_path, config.strict_dbc, &warnings);
+  if (!main_dbc) return unexpected(main_dbc.error());
+  build.dbcs.push_back(std::move(main_dbc.value()));
+
+  for (const SensorConfig& sensor : config.sensors) {
+    if (!sensor.enabled) continue;
+    auto map = build_role_map(sensor);
+    if (!map) return unexpected(map.error());
+    // DBCs named by the roles (OEM output messages) load beside the main one, once each.
+    for (const std::string& name : protocol::referenced_dbcs(map.value())) {
+      const bool loaded = std::any_of(build.dbcs.begin(), build.dbcs.end(),
+                                      [&](const auto& dbc) { return dbc->name == name; });
+      if (loaded) continue;
+      auto extra = load_dbc(name, config.strict_dbc, &warnings);
+      if (!extra) return unexpected(extra.error());
+      build.dbcs.push_back(std::move(extra.value()));
+    }
+    std::vector<protocol::DbcSource> sources;
+    for (const auto& dbc : build.dbcs) sources.push_back({dbc->name, &dbc->database, &dbc->codec});
+    auto resolved = protocol::ResolvedRoles::resolve(map.value(), sources);
+    if (!resolved) return unexpected("sensor " + std::to_string(sensor.number) + ": " + resolved.error());
+    build.roles.push_back(std::make_unique<protocol::ResolvedRoles>(std::move(resolved.value())));
+
+    const std::filesystem::path store = store_path_for(config, sensor.number);
+    std::optional<calib::SensorCalibration> stored;
+    auto loaded = calib::load_calibration(store);
+    if (loaded) {
+      for (const auto& warning : loaded->warnings) log(warning, true);
+      if (loaded->from_backup) log(store.string() + ": using the last good copy " + loaded->source.string(), true);
+      stored = loaded->calibration;
+    } else if (loaded.error().status != calib::CalibStatus::kNotFound) {
+      // Refuse rather than overwrite a store we could not read: that would lose the calibration.
+      return unexpected(store.string() + ": " + loaded.error().message);
+    } else {
+      log(store.string() + ": no calibration store yet; sensor " + std::to_string(sensor.number) +
+              " runs uncalibrated (online adaptation " + (sensor.online == OnlineMethod::kOff ? "off" : "on") + ")",
+          false);
+    }
+    auto pipeline = SensorPipeline::create(sensor, *build.roles.back(), stored);
+    if (!pipeline) return unexpected("sensor " + std::to_string(sensor.number) + ": " + pipeline.error());
+    build.store_contents.push_back(pipeline->calibration_for_store());
+    build.pipelines.push_back(std::move(pipeline.value()));
+    build.store_paths.push_back(store);
+  }
+  if (build.pipelines.empty()) return unexpected(std::string("no sensor is enabled in the configuration"));
+  // Two sensors must not listen to the same frames.
+  for (std::size_t a = 0; a < build.roles.size(); ++a) {
+    for (std::size_t b = a + 1; b < build.roles.size(); ++b) {
+      if (build.roles[a]->message(protocol::MessageSlot::kSensorRaw)->key() ==
+          build.roles[b]->message(protocol::MessageSlot::kSensorRaw)->key()) {
+        return unexpected(std::string("two sensors read the same input message"));
+      }
+    }
+  }
+  for (const auto& warning : warnings) log(warning, false);
+  return build;
+}
+
+Result<std::unique_ptr<Gateway>, std::string> Gateway::create(const GatewayConfig& config, LogFunction log,
+                                                              bool persist) {
+  auto built = build(config, log);
+  if (!built) return unexpected(built.error());
+  std::unique_ptr<Gateway> gateway(new Gateway());
+  gateway->config_ = config;
+  gateway->log_ = std::move(log);
+  gateway->dbcs_ = std::move(built->dbcs);
+  gateway->roles_ = std::move(built->roles);
+  gateway->pipelines_ = std::move(built->pipelines);
+  gateway->store_paths_ = built->store_paths;
+  gateway->posted_generation_.assign(gateway->pipelines_.size(), 0);
+  gateway->last_online_post_ns_.assign(gateway->pipelines_.size(), std::numeric_limits<std::int64_t>::min());
+  for (auto& pipeline : gateway->pipelines_) {
+    pipeline.set_save_function(persist ? &Gateway::save_pipeline : nullptr, gateway.get());
+  }
+  if (persist) {
+    gateway->store_writer_ =
+        std::make_unique<StoreWriter>(built->store_paths, std::move(built->store_contents), gateway->log_);
+  }
+  return gateway;
+}
+
+Gateway::~Gateway() = default;
+
+bool Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
+  auto* gateway = static_cast<Gateway*>(context);
+  for (std::size_t i = 0; i < gateway->pipelines_.size(); ++i) {
+    if (&gateway->pipelines_[i] != &pipeline) continue;
+    gateway->posted_generation_[i] = pipeline.persist_state().generation;
+    return gateway->store_writer_ && gateway->store_writer_->save_now(i, pipeline.calibration_for_store());
+  }
+  return false;
+}
+
+void Gateway::process(const protocol::Frame& frame, OutputBuffer& out) noexcept {
+  for (auto& pipeline : pipelines_) {
+    if (pipeline.accepts(frame)) {
+      pipeline.on_frame(frame, out);
+      return;
+    }
+  }
+}
+
+void Gateway::tick(std::int64_t now_ns, OutputBuffer& out) noexcept {
+  for (auto& pipeline : pipelines_) {
+    if (pipeline.next_deadline_ns() <= now_ns || pipeline.next_deadline_ns() == std::numeric_limits<std::int64_t>::max()) {
+      pipeline.on_tick(now_ns, out);
+    }
+  }
+}
+
+std::int64_t Gateway::next_deadline_ns() const noexcept {
+  std::int64_t next = std::numeric_limits<std::int64_t>::max();
+  for (const auto& pipeline : pipelines_) next = std::min(next, pipeline.next_deadline_ns());
+  return next;
+}
+
+void Gateway::persist(std::int64_t now_ns) noexcept {
+  if (!store_writer_) return;
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    const PersistState& state = pipelines_[i].persist_state();
+    if (state.generation == posted_generation_[i]) continue;
+    const auto interval_ns = static_cast<std::int64_t>(pipelines_[i].config().online_persist_interval_s * 1e9);
+    const bool urgent = state.urgent_generation > posted_generation_[i];
+    const bool interval_due = last_online_post_ns_[i] == std::numeric_limits<std::int64_t>::min() ||
+                              now_ns - last_online_post_ns_[i] >= interval_ns;
+    if (!urgent && !interval_due) continue;
+    if (!urgent) last_online_post_ns_[i] = now_ns;
+    store_writer_->post(i, state);
+    posted_generation_[i] = state.generation;
+  }
+}
+
+void Gateway::flush_stores() {
+  if (!store_writer_) return;
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    store_writer_->post(i, pipelines_[i].persist_state());
+    posted_generation_[i] = pipelines_[i].persist_state().generation;
+  }
+  store_writer_->flush();
+}
+
+Result<void, std::string> Gateway::reload(const GatewayConfig& config) {
+  flush_stores();  // the stores then hold the latest runtime state the new pipelines start from
+  auto built = build(config, log_);
+  if (!built) return unexpected(built.error());
+  for (std::size_t i = 0; i < built->pipelines.size(); ++i) {
+    for (const auto& previous : pipelines_) {
+      if (previous.sensor_number() == built->pipelines[i].sensor_number()) {
+        built->pipelines[i].adopt_runtime_state(previous);
+      }
+    }
+  }
+  const bool persist = store_writer_ != nullptr;
+  store_writer_.reset();  // joins the worker: nothing is being written while we swap
+  config_ = config;
+  dbcs_ = std::move(built->dbcs);
+  roles_ = std::move(built->roles);
+  pipelines_ = std::move(built->pipelines);
+  store_paths_ = built->store_paths;
+  posted_generation_.assign(pipelines_.size(), 0);
+  last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
+  for (auto& pipeline : pipelines_) pipeline.set_save_function(persist ? &Gateway::save_pipeline : nullptr, this);
+  if (persist) store_writer_ = std::make_unique<StoreWriter>(built->store_paths, std::move(built->store_contents), log_);
+  return {};
+}
+
+void Gateway::set_bus_state(BusStateValue state) noexcept {
+  for (auto& pipeline : pipelines_) pipeline.set_bus_state(state);
+}
+
+void Gateway::add_dropped(std::size_t sensor_index, std::uint64_t frames) noexcept {
+  if (sensor_index < pipelines_.size()) pipelines_[sensor_index].add_dropped(frames);
+}
+
+std::vector<protocol::FrameKey> Gateway::input_keys() const {
+  std::vector<protocol::FrameKey> keys;
+  for (const auto& roles : roles_) {
+    for (auto slot : {protocol::MessageSlot::kSensorRaw, protocol::MessageSlot::kCalibCmd}) {
+      if (const auto* message = roles->message(slot)) keys.push_back(message->key());
+    }
+  }
+  return keys;
+}
+
+int Gateway::sensor_index_of_output(const protocol::Frame& frame) const noexcept {
+  for (std::size_t i = 0; i < roles_.size(); ++i) {
+    for (auto slot : {protocol::MessageSlot::kAngleOut, protocol::MessageSlot::kGwStatus,
+                      protocol::MessageSlot::kCalibParams, protocol::MessageSlot::kCalibAck}) {
+      const auto* message = roles_[i]->message(slot);
+      if (message && message->id == frame.id && message->extended == frame.extended) return static_cast<int>(i);
+    }
+  }
+  return -1;
+}
+
+bool Gateway::any_fd_output() const noexcept {
+  for (const auto& roles : roles_) {
+    for (std::size_t slot = 0; slot < protocol::kMessageSlotCount; ++slot) {
+      const auto* message = roles->message(static_cast<protocol::MessageSlot>(slot));
+      if (message && message->fd) return true;
+    }
+  }
+  return false;
+}
+
+std::string Gateway::stats_json(std::int64_t now_ns) const {
+  nlohmann::json sensors = nlohmann::json::array();
+  for (const auto& pipeline : pipelines_) {
+    const PipelineCounters& c = pipeline.counters();
+    sensors.push_back({{"sensor", pipeline.sensor_number()},
+                       {"received", c.received},
+                       {"used", c.used},
+                       {"sent", c.sent},
+                       {"dropped", c.dropped},
+                       {"rejected_crc", c.e2e.crc_error},
+                       {"rejected_length", c.e2e.length_error},
+                       {"rejected_repeated", c.e2e.repeated},
+                       {"lost", c.e2e.lost_frames},
+                       {"resync", c.e2e.resync},
+                       {"signal_faults", c.signal_faults},
+                       {"radius_faults", c.radius_faults},
+                       {"step_faults", c.step_faults},
+                       {"status_faults", c.status_faults},
+                       {"input_timeouts", c.input_timeouts},
+                       {"saturated", c.saturated},
+                       {"commands", c.commands},
+                       {"commands_refused", c.commands_refused},
+                       {"online_updates", c.online_updates},
+                       {"calibrated", pipeline.calibrated()},
+                       {"turn_unknown", pipeline.turn_unknown()},
+                       {"angle_deg", pipeline.last_angle_deg()},
+                       {"rate_deg_s", pipeline.last_rate_deg_s()},
+                       {"temperature_c", pipeline.temperature_c()}});
+  }
+  nlohmann::json line = {{"timestamp", static_cast<double>(now_ns) * 1e-9}, {"sensors", sensors}};
+  if (store_writer_) {
+    line["store_writes"] = store_writer_->writes();
+    line["store_failures"] = store_writer_->failures();
+  }
+  return line.dump();
+}
+
+}  // namespace anglegw::gateway

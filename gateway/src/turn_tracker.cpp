@@ -1,0 +1,79 @@
+#include "anglegw/gateway/turn_tracker.hpp"
+
+#include <cmath>
+
+namespace anglegw::gateway {
+
+double wrap_angle_deg(double angle_deg) {
+  double wrapped = std::fmod(angle_deg, 360.0);
+  if (wrapped <= -180.0) wrapped += 360.0;
+  if (wrapped > 180.0) wrapped -= 360.0;
+  return wrapped;
+}
+
+namespace {
+std::int64_t turn_of(double angle_deg) {
+  // The turn whose (−180°, 180°] window holds the angle.
+  return static_cast<std::int64_t>(std::ceil((angle_deg - 180.0) / 360.0));
+}
+}  // namespace
+
+void TurnTracker::restore(const TurnState& state) {
+  angle_deg_ = state.angle_deg;
+  turn_count_ = state.turn_count;
+  has_angle_ = true;
+  check_pending_ = true;
+}
+
+void TurnTracker::mark_gap() {
+  if (has_angle_) check_pending_ = true;
+}
+
+void TurnTracker::rebase(double single_deg) {
+  angle_deg_ = wrap_angle_deg(single_deg);
+  turn_count_ = 0;
+  has_angle_ = true;
+  check_pending_ = false;
+  unknown_ = false;
+}
+
+TurnTracker::Update TurnTracker::update(double single_deg) {
+  Update result;
+  const double single = wrap_angle_deg(single_deg);
+  const std::int64_t turn_before = turn_count_;
+  if (!has_angle_) {
+    // First start, or after the reset policy: turn 0.
+    angle_deg_ = single;
+    has_angle_ = true;
+    unknown_ = false;
+  } else {
+    const double step = wrap_angle_deg(single - wrap_angle_deg(angle_deg_));
+    if (check_pending_ && std::fabs(step) > 90.0) {
+      unknown_ = true;
+    }
+    if (unknown_) {
+      if (policy_ == TurnUnknownPolicy::kReset) {
+        angle_deg_ = single;
+        turn_count_ = 0;
+        unknown_ = false;
+        check_pending_ = false;
+        result.settled_by_policy = true;
+        result.turn_unknown = true;  // flag this frame so receivers see the re-base
+        result.angle_deg = angle_deg_;
+        result.turn_changed = turn_before != turn_count_;
+        return result;
+      }
+      result.turn_unknown = true;
+      result.angle_deg = angle_deg_;
+      return result;
+    }
+    angle_deg_ += step;
+  }
+  check_pending_ = false;
+  turn_count_ = turn_of(angle_deg_);
+  result.angle_deg = angle_deg_;
+  result.turn_changed = turn_count_ != turn_before;
+  return result;
+}
+
+}  // namespace anglegw::gateway

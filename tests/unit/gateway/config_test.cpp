@@ -1,0 +1,68 @@
+#include "anglegw/gateway/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include "test_paths.hpp"
+
+namespace anglegw::gateway {
+namespace {
+
+TEST(Config, ShippedExampleParsesToTheDefaults) {
+  const auto config = load_config(test::source_dir() / "gateway/configs/gateway.toml");
+  ASSERT_TRUE(config) << config.error().message;
+  const GatewayConfig defaults;
+  EXPECT_EQ(config->iface_in, defaults.iface_in);
+  EXPECT_EQ(config->calib_path, defaults.calib_path);
+  ASSERT_EQ(config->sensors.size(), 1u);
+  EXPECT_EQ(config->sensors[0].number, 1);
+  EXPECT_EQ(config->sensors[0].online, OnlineMethod::kRls);
+  EXPECT_DOUBLE_EQ(config->sensors[0].max_rate_deg_s, defaults.sensors[0].max_rate_deg_s);
+}
+
+TEST(Config, FileOverridesBaseAndKeepsTheRest) {
+  GatewayConfig base;
+  base.iface_out = "vcan1";
+  const auto config = parse_config(
+      "[gateway]\niface_in = \"can0\"\n[[sensor]]\nnumber = 2\nmode = \"cyclic\"\nonline = \"minmax\"\n"
+      "[sensor.roles]\nraw_x = \"MY_MSG.X\"\n",
+      "test.toml", base);
+  ASSERT_TRUE(config) << config.error().message;
+  EXPECT_EQ(config->iface_in, "can0");
+  EXPECT_EQ(config->iface_out, "vcan1");
+  ASSERT_EQ(config->sensors.size(), 1u);
+  EXPECT_EQ(config->sensors[0].number, 2);
+  EXPECT_EQ(config->sensors[0].mode, OutputMode::kCyclic);
+  EXPECT_EQ(config->sensors[0].online, OnlineMethod::kMinMax);
+  EXPECT_EQ(config->sensors[0].roles.at("raw_x"), "MY_MSG.X");
+}
+
+TEST(Config, ErrorsNameFileLineAndColumn) {
+  const auto unknown = parse_config("[gateway]\niface_inn = \"can0\"\n", "typo.toml");
+  ASSERT_FALSE(unknown);
+  EXPECT_EQ(unknown.error().message, "typo.toml:2:1: unknown key 'iface_inn' in [gateway]");
+
+  const auto bad_type = parse_config("[[sensor]]\nmax_rate_deg_s = \"fast\"\n", "type.toml");
+  ASSERT_FALSE(bad_type);
+  EXPECT_NE(bad_type.error().message.find("type.toml:2:"), std::string::npos) << bad_type.error().message;
+
+  const auto syntax = parse_config("[gateway\n", "syntax.toml");
+  ASSERT_FALSE(syntax);
+  EXPECT_EQ(syntax.error().message.rfind("syntax.toml:1:", 0), 0u) << syntax.error().message;
+
+  const auto bad_enum = parse_config("[[sensor]]\nmode = \"sometimes\"\n", "enum.toml");
+  ASSERT_FALSE(bad_enum);
+  EXPECT_NE(bad_enum.error().message.find("event, cyclic"), std::string::npos);
+
+  const auto twice = parse_config("[[sensor]]\nnumber = 1\n[[sensor]]\nnumber = 1\n", "twice.toml");
+  ASSERT_FALSE(twice);
+}
+
+TEST(Config, SensorTwoStoreLivesBesideSensorOne) {
+  GatewayConfig config;
+  config.calib_path = "/var/lib/anglegw/calib.json";
+  EXPECT_EQ(store_path_for(config, 1), "/var/lib/anglegw/calib.json");
+  EXPECT_EQ(store_path_for(config, 2), "/var/lib/anglegw/calib.sensor2.json");
+}
+
+}  // namespace
+}  // namespace anglegw::gateway

@@ -1,0 +1,83 @@
+#include "anglegw/gateway/turn_tracker.hpp"
+
+#include <gtest/gtest.h>
+
+namespace anglegw::gateway {
+namespace {
+
+TEST(TurnTracker, FirstStartTakesFirstAngleInHalfOpenTurn) {
+  TurnTracker tracker;
+  EXPECT_DOUBLE_EQ(tracker.update(190.0).angle_deg, -170.0);
+  EXPECT_EQ(tracker.state().turn_count, 0);
+  EXPECT_DOUBLE_EQ(wrap_angle_deg(-180.0), 180.0);
+  EXPECT_DOUBLE_EQ(wrap_angle_deg(540.0), 180.0);
+}
+
+TEST(TurnTracker, UnwrapsAcrossTurnsBothWays) {
+  TurnTracker tracker;
+  double expected = 0.0;
+  tracker.update(0.0);
+  for (int step = 0; step < 1000; ++step) {  // three and a bit turns up
+    expected += 1.3;
+    const auto update = tracker.update(wrap_angle_deg(expected));
+    ASSERT_NEAR(update.angle_deg, expected, 1e-9);
+  }
+  EXPECT_EQ(tracker.state().turn_count, 4);  // 1300° lies in turn 4's (1260°, 1620°] window
+  for (int step = 0; step < 2000; ++step) {
+    expected -= 1.3;
+    ASSERT_NEAR(tracker.update(wrap_angle_deg(expected)).angle_deg, expected, 1e-9);
+  }
+  EXPECT_EQ(tracker.state().turn_count, -4);
+}
+
+TEST(TurnTracker, RestoreContinuesWithinNinetyDegrees) {
+  TurnTracker tracker;
+  tracker.restore({2, 725.0});
+  const auto update = tracker.update(wrap_angle_deg(725.0 + 80.0));
+  EXPECT_FALSE(update.turn_unknown);
+  EXPECT_NEAR(update.angle_deg, 805.0, 1e-9);
+  EXPECT_EQ(tracker.state().turn_count, 2);
+}
+
+TEST(TurnTracker, RestoreBeyondNinetyDegreesIsUnknownUntilRebase) {
+  TurnTracker tracker;
+  tracker.restore({2, 725.0});
+  EXPECT_TRUE(tracker.update(wrap_angle_deg(725.0 + 120.0)).turn_unknown);
+  EXPECT_TRUE(tracker.update(wrap_angle_deg(725.0 + 121.0)).turn_unknown);  // stays unknown
+  tracker.rebase(30.0);
+  const auto update = tracker.update(31.0);
+  EXPECT_FALSE(update.turn_unknown);
+  EXPECT_NEAR(update.angle_deg, 31.0, 1e-9);
+}
+
+TEST(TurnTracker, GapRechecksContinuity) {
+  TurnTracker tracker;
+  tracker.update(10.0);
+  tracker.mark_gap();
+  EXPECT_FALSE(tracker.update(60.0).turn_unknown);
+  tracker.mark_gap();
+  EXPECT_TRUE(tracker.update(160.0).turn_unknown);
+}
+
+TEST(TurnTracker, ResetPolicyRebasesAndFlagsOnce) {
+  TurnTracker tracker(TurnUnknownPolicy::kReset);
+  tracker.restore({3, 1090.0});
+  const auto first = tracker.update(-100.0);
+  EXPECT_TRUE(first.turn_unknown);
+  EXPECT_TRUE(first.settled_by_policy);
+  EXPECT_EQ(tracker.state().turn_count, 0);
+  const auto next = tracker.update(-99.0);
+  EXPECT_FALSE(next.turn_unknown);
+  EXPECT_NEAR(next.angle_deg, -99.0, 1e-9);
+}
+
+TEST(TurnTracker, ReportsTurnChanges) {
+  TurnTracker tracker;
+  tracker.update(170.0);
+  EXPECT_FALSE(tracker.update(175.0).turn_changed);
+  EXPECT_TRUE(tracker.update(-175.0).turn_changed);  // 185°: turn 1
+  EXPECT_EQ(tracker.state().turn_count, 1);
+}
+
+}  // namespace
+}  // namespace anglegw::gateway
