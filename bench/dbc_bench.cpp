@@ -8,7 +8,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -123,15 +125,21 @@ void BM_FindAndDecode(benchmark::State& state) {
 }
 BENCHMARK(BM_FindAndDecode);
 
+// Round half to even without a libm call (what a careful hand-written encoder does).
+inline double round_even(double x) {
+  const double t = (std::fabs(x) + 4503599627370496.0) - 4503599627370496.0;
+  return std::copysign(t, x);
+}
+
 void BM_EncodeBaseline(benchmark::State& state) {
   const double angle = -123.4, rate = 87.5, torque = 1.23;
   unsigned status = 3, counter = 0, checksum = 0xA5;
   std::array<std::uint8_t, 8> d{};
   for (auto _ : state) {
     benchmark::DoNotOptimize(&angle);
-    const auto a = static_cast<std::int64_t>(std::nearbyint((angle - 0.0) / 0.1));
-    const auto r = static_cast<std::uint64_t>(std::nearbyint((rate - 0.0) / 0.5));
-    const auto t = static_cast<std::int64_t>(std::nearbyint((torque - 0.0) / 0.01));
+    const auto a = static_cast<std::int64_t>(round_even((angle - 0.0) / 0.1));
+    const auto r = static_cast<std::uint64_t>(round_even((rate - 0.0) / 0.5));
+    const auto t = static_cast<std::int64_t>(round_even((torque - 0.0) / 0.01));
     if (a < -32768 || a > 32767 || r > 4095 || t < -512 || t > 511) std::abort();
     d[0] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(a) >> 8);
     d[1] = static_cast<std::uint8_t>(a);
@@ -211,7 +219,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& r : runs) {
       if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "mean") continue;
-      const double ns = r.GetAdjustedRealTime() * multiplier(r.time_unit);
+      // CPU time: on a shared, loaded machine wall time includes waiting for a core.
+      const double ns = r.GetAdjustedCPUTime() * multiplier(r.time_unit);
       std::string name = r.benchmark_name();
       if (auto p = name.find("_mean"); p != std::string::npos) name.resize(p);
       if (auto p = name.find('/'); p != std::string::npos) name.resize(p);
@@ -219,7 +228,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
     }
   }
   void print_ratios() const {
-    std::printf("\nratios (same run):\n");
+    std::printf("\nratios (same run, CPU time per iteration):\n");
     auto ratio = [&](const char* a, const char* b, double per) {
       auto ia = ns_.find(a), ib = ns_.find(b);
       if (ia == ns_.end() || ib == ns_.end()) return;

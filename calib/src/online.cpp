@@ -252,11 +252,22 @@ OnlineUpdate RlsConicEstimator::add(double x, double y, double temperature_c) no
   return u;
 }
 
+namespace {
+
+struct ConicSolution {
+  CalibStatus status = CalibStatus::kOk;
+  Conic conic;
+  double total = 0.0;   // weighted samples
+  double radial = 0.0;  // radial residual RMS (relative)
+};
+
+}  // namespace
+
 OnlineUpdate RlsConicEstimator::try_update() noexcept {
   OnlineUpdate u;
   const std::size_t ns = options_.sectors;
   // Arc with data: 360° minus the longest run of empty sectors (circular).
-  std::size_t longest = 0, run = 0, used = 0;
+  std::size_t longest = 0, run = 0;
   for (std::size_t i = 0; i < 2 * ns; ++i) {
     if (sectors_[i % ns].w > 0.0) {
       run = 0;
@@ -265,61 +276,102 @@ OnlineUpdate RlsConicEstimator::try_update() noexcept {
       longest = std::max(longest, run);
     }
   }
-  for (std::size_t i = 0; i < ns; ++i) used += sectors_[i].w > 0.0 ? 1 : 0;
   u.coverage_deg = 360.0 * static_cast<double>(ns - longest) / static_cast<double>(ns);
-  for (Sector& s : sectors_) s.fresh = false;
   const double tmean = t_sum_ / static_cast<double>(t_n_);
   t_n_ = 0;
   t_sum_ = 0.0;
   if (u.coverage_deg < options_.min_coverage_deg) {
+    for (Sector& s : sectors_) s.fresh = false;
     u.status = CalibStatus::kInsufficientCoverage;
     return u;
   }
-  // Each sector weighs the same: R = Σ S_s / w_s, b = Σ h_s / w_s.
-  Eigen::Matrix<double, 5, 5> m = Eigen::Matrix<double, 5, 5>::Zero();
-  Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
-  double total = 0.0;
-  for (std::size_t k = 0; k < ns; ++k) {
-    const Sector& s = sectors_[k];
-    if (!(s.w > 0.0)) continue;
-    const double iw = 1.0 / s.w;
-    std::size_t idx = 0;
-    for (int i = 0; i < 5; ++i)
-      for (int j = i; j < 5; ++j) {
-        m(i, j) += s.hh[idx] * iw;
-        m(j, i) = m(i, j);
-        ++idx;
-      }
-    for (int i = 0; i < 5; ++i) b(i) += s.h[static_cast<std::size_t>(i)] * iw;
-    total += s.w;
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> es(m, Eigen::EigenvaluesOnly);
-  const double lo = es.eigenvalues()(0), hi = es.eigenvalues()(4);
-  const double cond = lo > 0.0 ? hi / lo : INFINITY;
-  if (!(cond < options_.max_condition)) {
-    u.status = CalibStatus::kIllConditioned;
+  // No sector weighs more than the median sector: R = Σ S_s·f_s, b = Σ h_s·f_s, f_s = min(w_s, cap)/w_s.
+  // Dwelling in one sector cannot wind up the fit, and a sector holding a few samples of a pass that
+  // has just begun is not over-weighted (its samples count as much as anyone's).
+  auto solve = [&](bool fresh_only) {
+    ConicSolution r;
+    std::array<double, kMaxSectors> ws{};
+    std::size_t nw = 0;
+    for (std::size_t k = 0; k < ns; ++k)
+      if (sectors_[k].w > 0.0 && (!fresh_only || sectors_[k].fresh)) ws[nw++] = sectors_[k].w;
+    if (nw < 5) {
+      r.status = CalibStatus::kInsufficientCoverage;
+      return r;
+    }
+    std::nth_element(ws.begin(), ws.begin() + static_cast<std::ptrdiff_t>(nw / 2),
+                     ws.begin() + static_cast<std::ptrdiff_t>(nw));
+    const double cap = ws[nw / 2];
+    Eigen::Matrix<double, 5, 5> m = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
+    for (std::size_t k = 0; k < ns; ++k) {
+      const Sector& s = sectors_[k];
+      if (!(s.w > 0.0) || (fresh_only && !s.fresh)) continue;
+      const double iw = std::min(s.w, cap) / s.w;
+      std::size_t idx = 0;
+      for (int i = 0; i < 5; ++i)
+        for (int j = i; j < 5; ++j) {
+          m(i, j) += s.hh[idx] * iw;
+          m(j, i) = m(i, j);
+          ++idx;
+        }
+      for (int i = 0; i < 5; ++i) b(i) += s.h[static_cast<std::size_t>(i)] * iw;
+      r.total += std::min(s.w, cap);
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> es(m, Eigen::EigenvaluesOnly);
+    const double lo = es.eigenvalues()(0), hi = es.eigenvalues()(4);
+    if (!(lo > 0.0 && hi / lo < options_.max_condition)) {
+      r.status = CalibStatus::kIllConditioned;
+      return r;
+    }
+    const Eigen::Matrix<double, 5, 1> w = m.ldlt().solve(b);
+    // Algebraic residual per weighted sample: wᵀRw − 2wᵀb + Σweights; the radial residual is about half.
+    const double rss = std::max(0.0, w.dot(m * w) - 2.0 * w.dot(b) + r.total);
+    r.radial = 0.5 * std::sqrt(rss / r.total);
+    r.conic = {w(0), w(1), w(2), w(3), w(4)};
+    return r;
+  };
+  auto to_absolute = [&](const ConicSolution& c, Absolute& est) {
+    auto pu = conic_to_params(c.conic, 0.0);
+    if (!pu) return false;
+    est.ox = norm_ox_ + norm_scale_ * pu->offset_x;
+    est.oy = norm_oy_ + norm_scale_ * pu->offset_y;
+    est.ax = norm_scale_ * pu->amplitude_x;
+    est.ay = norm_scale_ * pu->amplitude_y;
+    est.shift_deg = wrap_deg(pu->phase_shift_deg());
+    return std::isfinite(est.ox + est.oy + est.ax + est.ay + est.shift_deg) && std::fabs(est.shift_deg) < 90.0;
+  };
+  ConicSolution all = solve(false);
+  Absolute est{};
+  if (all.status != CalibStatus::kOk) {
+    for (Sector& s : sectors_) s.fresh = false;
+    u.status = all.status;
     return u;
   }
-  const Eigen::Matrix<double, 5, 1> w = m.ldlt().solve(b);
-  // Algebraic residual per sector-weighted sample: wᵀRw − 2wᵀb + used; the radial residual is about half.
-  const double rss = std::max(0.0, w.dot(m * w) - 2.0 * w.dot(b) + static_cast<double>(used));
-  const double radial = 0.5 * std::sqrt(rss / static_cast<double>(used));
-  auto pu = conic_to_params(Conic{w(0), w(1), w(2), w(3), w(4)}, 0.0);
-  if (!pu) {
+  if (!to_absolute(all, est)) {
+    for (Sector& s : sectors_) s.fresh = false;
     u.status = CalibStatus::kInvalidEllipse;
     return u;
   }
-  Absolute est;
-  est.ox = norm_ox_ + norm_scale_ * pu->offset_x;
-  est.oy = norm_oy_ + norm_scale_ * pu->offset_y;
-  est.ax = norm_scale_ * pu->amplitude_x;
-  est.ay = norm_scale_ * pu->amplitude_y;
-  est.shift_deg = wrap_deg(pu->phase_shift_deg());
-  if (!std::isfinite(est.ox + est.oy + est.ax + est.ay + est.shift_deg) || std::fabs(est.shift_deg) >= 90.0) {
-    u.status = CalibStatus::kInvalidEllipse;
-    return u;
+  // Change detection: the sectors refreshed since the last update (>= 270°) alone give a second fit;
+  // when it disagrees with the full fit by more than 6× its predicted error, the stale sectors hold
+  // data from before a change (offset step, magnet shift): they are dropped.
+  ConicSolution fresh = solve(true);
+  Absolute fest{};
+  if (fresh.status == CalibStatus::kOk && to_absolute(fresh, fest)) {
+    const double a = std::sqrt(est.ax * est.ay);
+    const double diff = std::max({std::fabs(fest.ox - est.ox) / a, std::fabs(fest.oy - est.oy) / a,
+                                  std::fabs(fest.ax - est.ax) / a, std::fabs(fest.ay - est.ay) / a,
+                                  std::fabs(fest.shift_deg - est.shift_deg) * kRadPerDeg});
+    const double noise = 2.0 * fresh.radial / std::sqrt(fresh.total);
+    if (diff > 6.0 * noise) {
+      est = fest;
+      all = fresh;
+      for (Sector& s : sectors_)
+        if (!s.fresh) s = Sector{};
+    }
   }
-  u.predicted_error_deg = 2.0 * radial / std::sqrt(total) * kDegPerRad;
+  for (Sector& s : sectors_) s.fresh = false;
+  u.predicted_error_deg = 2.0 * all.radial / std::sqrt(all.total) * kDegPerRad;
   u.quality = (u.coverage_deg / 360.0) * std::exp(-u.predicted_error_deg / 0.1);
   const SensorParams eol = detail::eol_at(base_, base_count_, tmean);
   u.status = accept(est, eol, tmean, options_.bounds, 1.0, u.quality, state_);

@@ -67,14 +67,9 @@ inline void insert(const SignalPlan& p, std::uint8_t* data, std::uint64_t raw) {
   std::uint8_t* w = data + p.window;
   raw &= p.mask;
   if (!p.wide) {
-    if (!p.big_endian) {
-      const std::uint64_t m = p.mask << p.shift;
-      store_le64(w, (load_le64(w) & ~m) | (raw << p.shift));
-    } else {
-      const unsigned s = 64u - p.shift - p.length;
-      const std::uint64_t m = p.mask << s;
-      store_be64(w, (load_be64(w) & ~m) | (raw << s));
-    }
+    const std::uint64_t m = p.mask << p.rshift;
+    if (!p.big_endian) store_le64(w, (load_le64(w) & ~m) | (raw << p.rshift));
+    else store_be64(w, (load_be64(w) & ~m) | (raw << p.rshift));
     return;
   }
   if (!p.big_endian) {
@@ -104,6 +99,24 @@ Value integer_value(Int128 v) {
   if (v > 0 && v <= static_cast<Int128>(std::numeric_limits<std::uint64_t>::max()))
     return Value::from_uint(static_cast<std::uint64_t>(v));
   return Value::from_double(static_cast<double>(v));
+}
+
+// The branch-light path: one load, optional byte swap, shift, mask, sign extension.
+inline void decode_fast(const SignalPlan& p, const std::uint8_t* data, DecodedSignal& out) {
+  std::uint64_t w;
+  std::memcpy(&w, data + p.window, 8);
+  if (p.big_endian) w = __builtin_bswap64(w);
+  const std::uint64_t v = (w >> p.rshift) & p.mask;
+  const std::int64_t s = static_cast<std::int64_t>(v << p.sext) >> p.sext;
+  out.raw.kind = static_cast<Value::Kind>(p.raw_kind);
+  out.raw.i = s;
+  if (p.fast == 1) {
+    out.physical = out.raw;
+  } else {
+    out.physical.kind = Value::Kind::kDouble;
+    out.physical.d = static_cast<double>(s) * p.factor + p.offset;
+  }
+  out.present = true;
 }
 
 inline void convert(const SignalPlan& p, std::uint64_t bits, DecodedSignal& out) {
@@ -217,11 +230,21 @@ DecodeResult MessageCodec::decode(std::span<const std::uint8_t> payload, std::sp
   const std::size_t n = std::min(plans_.size(), out.size());
   std::uint16_t present = 0;
   if (!multiplexed_) {
+    if (size >= all_end_ && n == plans_.size() && all_fast_) {
+      // Every signal is inside the payload and on the fast path.
+      for (std::size_t i = 0; i < n; ++i) decode_fast(plans_[i], data, out[i]);
+      result.present = static_cast<std::uint16_t>(n);
+      return result;
+    }
     for (std::size_t i = 0; i < n; ++i) {
       const SignalPlan& p = plans_[i];
       if (p.end <= size) {
-        convert(p, extract(p, data), out[i]);
-        out[i].present = true;
+        if (p.fast) {
+          decode_fast(p, data, out[i]);
+        } else {
+          convert(p, extract(p, data), out[i]);
+          out[i].present = true;
+        }
         ++present;
       } else {
         out[i].present = false;
@@ -247,8 +270,12 @@ DecodeResult MessageCodec::decode(std::span<const std::uint8_t> payload, std::sp
       result.flags |= kDecodeShortFrame;
       continue;
     }
-    convert(p, extract(p, data), o);
-    o.present = true;
+    if (p.fast) {
+      decode_fast(p, data, o);
+    } else {
+      convert(p, extract(p, data), o);
+      o.present = true;
+    }
     ++present;
     if (p.selects_count) {
       const std::uint64_t v = o.raw.kind == Value::Kind::kInt ? static_cast<std::uint64_t>(o.raw.i) : o.raw.u;
@@ -269,7 +296,7 @@ DecodedSignal MessageCodec::decode_signal(std::span<const std::uint8_t> payload,
   const std::uint8_t* data = payload.data();
   if (payload.size() < fast_length_) {
     std::memset(buffer, 0, sizeof buffer);
-    std::memcpy(buffer, data, std::min<std::size_t>(payload.size(), kBufferSize - 8));
+    if (!payload.empty()) std::memcpy(buffer, data, std::min<std::size_t>(payload.size(), kBufferSize - 8));
     data = buffer;
   }
   convert(p, extract(p, data), o);
@@ -282,6 +309,18 @@ EncodeResult MessageCodec::to_raw(std::size_t index, const EncodeValue& in, std:
   const auto fail = [&](EncodeStatus s) { return EncodeResult{s, static_cast<std::int32_t>(index)}; };
   if (index >= plans_.size()) return fail(EncodeStatus::kMissingSignal);
   const SignalPlan& p = plans_[index];
+  if (p.fast_encode && in.kind == EncodeValue::Kind::kPhysical && in.value.kind == Value::Kind::kDouble) {
+    // Common case: a double for a scaled integer signal, inside both ranges.
+    const double x = in.value.d;
+    if (!(options.check_physical_range && p.has_range && options.range != RangePolicy::kWrap &&
+          !(x >= p.phys_min && x <= p.phys_max))) {
+      const double r = round_half_even(p.conversion == kIdentity ? x : (x - p.offset) / p.factor);
+      if (r >= p.raw_min && r <= p.raw_max) {
+        raw_bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r)) & p.mask;
+        return {};
+      }
+    }
+  }
   const Signal& sig = message_->signals[index];
   const bool is_float = p.conversion == kFloatIdentity || p.conversion == kFloatLinear;
 
@@ -420,7 +459,7 @@ EncodeResult MessageCodec::encode(std::span<const EncodeValue> in, std::span<std
       if (p.end <= kBufferSize - 8) insert(p, buffer, raw);
     }
   }
-  std::memcpy(payload.data(), buffer, length);
+  if (length) std::memcpy(payload.data(), buffer, length);
   return {};
 }
 
@@ -434,9 +473,9 @@ EncodeResult MessageCodec::encode_signal(std::size_t index, const EncodeValue& v
   if (!r.ok()) return r;
   alignas(8) std::uint8_t buffer[kBufferSize] = {};
   const std::size_t copy = std::min<std::size_t>(payload.size(), kBufferSize - 8);
-  std::memcpy(buffer, payload.data(), copy);
+  if (copy) std::memcpy(buffer, payload.data(), copy);
   insert(p, buffer, raw);
-  std::memcpy(payload.data(), buffer, copy);
+  if (copy) std::memcpy(payload.data(), buffer, copy);
   return {};
 }
 
@@ -507,7 +546,28 @@ Codec::Codec(const Database& db) {
       } else {
         p.window = std::min(byte0, fast - 8);
         p.shift = static_cast<std::uint8_t>((byte0 - p.window) * 8 + off);
+        p.rshift = static_cast<std::uint8_t>(p.big_endian ? 64u - p.shift - s.length : p.shift);
       }
+      p.raw_kind = static_cast<std::uint8_t>(s.is_signed ? Value::Kind::kInt : Value::Kind::kUint);
+      p.sext = static_cast<std::uint8_t>(s.is_signed ? 64u - s.length : 0u);
+      if (!p.wide && std::endian::native == std::endian::little) {
+        if (p.conversion == kIdentity) p.fast = 1;
+        else if (p.conversion == kDoubleLinear && (s.is_signed || s.length < 64)) p.fast = 2;
+      }
+      p.has_range = s.has_range();
+      p.phys_min = s.minimum;
+      p.phys_max = s.maximum;
+      if (!s.is_float() && s.length <= 53 && (p.conversion == kIdentity || p.conversion == kDoubleLinear)) {
+        p.fast_encode = true;
+        p.raw_min = s.is_signed ? -std::ldexp(1.0, static_cast<int>(s.length) - 1) : 0.0;
+        p.raw_max = s.is_signed ? std::ldexp(1.0, static_cast<int>(s.length) - 1) - 1 : std::ldexp(1.0, static_cast<int>(s.length)) - 1;
+      }
+    }
+    mc.all_end_ = 0;
+    mc.all_fast_ = true;
+    for (const SignalPlan& p : mc.plans_) {
+      mc.all_end_ = std::max(mc.all_end_, p.end);
+      mc.all_fast_ = mc.all_fast_ && p.fast != 0;
     }
     // Evaluation order: by depth in the multiplexer tree.
     std::vector<std::uint32_t> depth(n, 0);

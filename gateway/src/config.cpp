@@ -86,7 +86,7 @@ class ConfigReader {
   void read_sensor(const toml::table& table, SensorConfig& sensor) {
     check_keys(table, "sensor",
                {"number", "enabled", "roles", "e2e", "mode", "cycle_ms", "stale_timeout_cycles", "input_cycle_ms",
-                "rate_window_ms", "max_rate_deg_s", "step_tolerance_deg", "radius_min", "radius_max",
+                "rate_window_ms", "max_rate_deg_s", "step_tolerance_deg", "stuck_frames", "radius_min", "radius_max",
                 "default_temperature_c", "online", "online_persist_interval_s", "commands_enabled",
                 "set_zero_max_rate_deg_s", "input_error_hold_ms", "counter_max_delta", "turn_unknown_policy",
                 "status_cycle_ms", "params_cycle_ms"});
@@ -101,6 +101,7 @@ class ConfigReader {
     read(table, "rate_window_ms", sensor.rate_window_ms);
     read(table, "max_rate_deg_s", sensor.max_rate_deg_s);
     read(table, "step_tolerance_deg", sensor.step_tolerance_deg);
+    read(table, "stuck_frames", sensor.stuck_frames);
     read(table, "radius_min", sensor.radius_min);
     read(table, "radius_max", sensor.radius_max);
     read(table, "default_temperature_c", sensor.default_temperature_c);

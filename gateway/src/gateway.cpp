@@ -276,6 +276,7 @@ std::string Gateway::stats_json(std::int64_t now_ns) const {
                        {"radius_faults", c.radius_faults},
                        {"step_faults", c.step_faults},
                        {"status_faults", c.status_faults},
+                       {"stuck_faults", c.stuck_faults},
                        {"input_timeouts", c.input_timeouts},
                        {"saturated", c.saturated},
                        {"commands", c.commands},

@@ -192,8 +192,16 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
     const auto y = roles_->read(Role::kRawY, frame.payload());
     if (const auto temperature = roles_->read(Role::kTemperature, frame.payload())) temperature_c_ = *temperature;
     const auto status = roles_->read(Role::kSensorStatus, frame.payload());
+    if (x && y) {
+      unchanged_frames_ = (*x == last_x_ && *y == last_y_) ? unchanged_frames_ + 1 : 0;
+      last_x_ = *x;
+      last_y_ = *y;
+    }
     if (!x || !y) {
       signal_fault_ = true;
+    } else if (config_.stuck_frames > 0 && unchanged_frames_ >= config_.stuck_frames) {
+      signal_fault_ = true;
+      ++counters_.stuck_faults;
     } else if (status && *status != 0.0) {
       signal_fault_ = true;
       ++counters_.status_faults;

@@ -239,17 +239,19 @@ struct Simulator::Impl {
       case MotionKind::kSineSweep:
         return m.start_deg + m.sweep_turns * 360.0 * std::sin(2.0 * calib::kPi * ts / m.sweep_period_s);
       case MotionKind::kSteps: {
-        const double step_s = m.step_dwell_s + m.step_transition_s;
-        const auto j = static_cast<std::int64_t>(std::floor(ts / step_s));
-        const double u = ts - static_cast<double>(j) * step_s;
+        const std::int64_t dwell_ns = std::max<std::int64_t>(to_ns_us(m.step_dwell_s), kNsPerUs);
+        const std::int64_t transition_ns = to_ns_us(m.step_transition_s);
+        const std::int64_t step_ns = dwell_ns + transition_ns;
+        const std::int64_t j = t / step_ns;
+        const std::int64_t u = t - j * step_ns;
         auto level = [&](std::int64_t i) {
           const std::int64_t cycle = 2 * static_cast<std::int64_t>(m.step_count);
           const std::int64_t r = i % cycle;
           return static_cast<double>(r <= m.step_count ? r : cycle - r);
         };
         double l = level(j);
-        if (u >= m.step_dwell_s) {
-          const double s = m.step_transition_s > 0.0 ? smooth((u - m.step_dwell_s) / m.step_transition_s) : 1.0;
+        if (u >= dwell_ns) {
+          const double s = transition_ns > 0 ? smooth(static_cast<double>(u - dwell_ns) / static_cast<double>(transition_ns)) : 1.0;
           l += (level(j + 1) - l) * s;
         }
         return m.start_deg + m.step_deg * l;
@@ -516,20 +518,10 @@ struct Simulator::Impl {
 
   bool next(SimFrame& out) {
     for (;;) {
-      // Pending event: drop it when nothing changes (or the cyclic frame carries it).
-      while (next_ref_event_ns != kNever &&
-             (next_ref_event_ns >= end_ns || next_ref_event_ns == next_ref_cyclic_ns ||
-              (ref_sent_any && bench_in_position(next_ref_event_ns) == ref_last_in_position))) {
-        if (next_ref_event_ns >= end_ns) {
-          next_ref_event_ns = kNever;
-          break;
-        }
-        next_ref_event_ns = next_bench_transition(next_ref_event_ns);
-      }
       const std::int64_t repeat_ns = pending_repeat ? repeat_frame.time_ns : kNever;
       const std::int64_t sensor_ns = next_sensor_ns < end_ns ? next_sensor_ns : kNever;
       const std::int64_t cyclic_ns = next_ref_cyclic_ns < end_ns ? next_ref_cyclic_ns : kNever;
-      const std::int64_t event_ns = next_ref_event_ns;
+      const std::int64_t event_ns = next_ref_event_ns < end_ns ? next_ref_event_ns : kNever;
       const std::int64_t t = std::min({repeat_ns, sensor_ns, cyclic_ns, event_ns});
       if (t == kNever) return false;
 
@@ -543,8 +535,11 @@ struct Simulator::Impl {
         next_ref_cyclic_ns += ref_cycle_ns;
         if (next_ref_event_ns == t) next_ref_event_ns = next_bench_transition(t);
       } else {
-        make_reference(out, t);
+        // A change of REF_IN_POSITION between cyclic frames: sent at once, unless nothing changed.
+        const bool changed = !ref_sent_any || bench_in_position(t) != ref_last_in_position;
         next_ref_event_ns = next_bench_transition(t);
+        if (!changed) continue;
+        make_reference(out, t);
       }
       ++summary.frames;
       if (out.kind == SimFrameKind::kSensor)
@@ -565,7 +560,7 @@ std::string validate(const SimulatorConfig& c) {
   if (!positive(c.rate_hz) || c.rate_hz > 100'000.0) return "rate_hz must be in (0, 100000]";
   if (!finite(c.duration_s) || c.duration_s < 0.0 || c.duration_s > 1e7) return "duration_s must be in [0, 1e7]";
   if (c.sensor != 1 && c.sensor != 2) return "sensor must be 1 or 2";
-  const SensorConfig& s = c.sensor_model;
+  const SensorModelConfig& s = c.sensor_model;
   if (s.adc_bits < 2 || s.adc_bits > 16) return "adc_bits must be in 2..16";
   if (!finite(s.noise_sigma) || s.noise_sigma < 0.0) return "noise_sigma must be >= 0";
   if (!finite(s.saturation) || s.saturation < 0.0) return "saturation must be >= 0";

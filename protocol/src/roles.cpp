@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <initializer_list>
 #include <set>
 #include <string>
 
@@ -103,6 +104,15 @@ const RoleInfo& info(Role role) noexcept {
 
 std::string quoted(std::string_view s) {
   return "'" + std::string(s) + "'";
+}
+
+// Concatenates without temporaries (error messages).
+std::string join(std::initializer_list<std::string_view> parts) {
+  std::string out;
+  for (std::string_view part : parts) {
+    out += part;
+  }
+  return out;
 }
 
 dbc::EncodeOptions strict_options() {
@@ -473,7 +483,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
     if (!cfg.counter.empty()) {
       b.counter_signal = message->find_signal(cfg.counter);
       if (b.counter_signal < 0) {
-        return fail(where + ": counter signal " + quoted(cfg.counter) + " not found" + in_message);
+        return fail(join({where, ": counter signal ", quoted(cfg.counter), " not found", in_message}));
       }
       const auto field = byte_field_of(message->signals[static_cast<std::size_t>(b.counter_signal)]);
       if (!field) {
@@ -485,7 +495,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
     if (!cfg.checksum.empty()) {
       b.checksum_signal = message->find_signal(cfg.checksum);
       if (b.checksum_signal < 0) {
-        return fail(where + ": checksum signal " + quoted(cfg.checksum) + " not found" + in_message);
+        return fail(join({where, ": checksum signal ", quoted(cfg.checksum), " not found", in_message}));
       }
       const auto field = byte_field_of(message->signals[static_cast<std::size_t>(b.checksum_signal)]);
       if (!field) {
@@ -554,7 +564,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
         " not found in message " + quoted(m.message->name) + " of dbc " + quoted(m.dbc_name);
     b.signal = m.message->find_signal(cfg.signal);
     if (b.signal < 0) {
-      return fail(where + ": signal " + quoted(cfg.signal) + in_message);
+      return fail(join({where, ": signal ", quoted(cfg.signal), in_message}));
     }
     b.kind = cfg.kind;
     if (cfg.kind == BindingKind::kSignMagnitude || cfg.kind == BindingKind::kCoarseFine) {
@@ -564,7 +574,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
       }
       b.aux = m.message->find_signal(cfg.aux_signal);
       if (b.aux < 0) {
-        return fail(where + ": aux signal " + quoted(cfg.aux_signal) + in_message);
+        return fail(join({where, ": aux signal ", quoted(cfg.aux_signal), in_message}));
       }
     }
     if (!(cfg.gain != 0.0 && std::isfinite(cfg.gain)) || !std::isfinite(cfg.offset)) {

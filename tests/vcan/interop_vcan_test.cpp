@@ -131,34 +131,29 @@ TEST_F(InteropVcan, LogsWeWritePlayWithCanplayer) {
 
 TEST_F(InteropVcan, LogsCandumpWritesParse) {
   const auto dir = test::scratch_dir("candump-l");
-  Child candump({"candump", "-l", "vcan0"}, dir / "out.txt", dir / "err.txt", dir);
+  const auto frames = sample_frames();
+  constexpr int kCangenFrames = 200;
+  // candump -l buffers its log file until it exits: -n makes it exit after exactly our frames.
+  const std::string count = std::to_string(frames.size() + kCangenFrames);
+  Child candump({"candump", "-l", "-n", count, "vcan0"}, dir / "out.txt", dir / "err.txt", dir);
   TransportOptions options;
   options.interface = "vcan0";
   options.receive_nothing = true;
   Transport tx = open_or_fail(options);
-  // candump -l writes candump-<date>.log in its folder; wait until it exists and logs a probe.
+  // candump binds its socket before it creates candump-<date>.log, so the file means it listens.
   auto log_file = [&]() -> std::filesystem::path {
     for (const auto& entry : std::filesystem::directory_iterator(dir))
       if (entry.path().extension() == ".log") return entry.path();
     return {};
   };
-  ASSERT_TRUE(test::wait_until(
-      [&] {
-        (void)tx.send(frame_of("7EF#"));
-        std::this_thread::sleep_for(std::chrono::milliseconds(40));
-        const auto file = log_file();
-        return !file.empty() && contains(file, "7EF#");
-      },
-      std::chrono::milliseconds(10000)))
-      << "candump -l wrote nothing: " << read_text(dir / "err.txt");
-  const auto frames = sample_frames();
+  ASSERT_TRUE(test::wait_until([&] { return !log_file().empty(); }, std::chrono::milliseconds(10000)))
+      << "candump -l created no log file: " << read_text(dir / "err.txt");
   ASSERT_EQ(tx.send_batch(frames).value_or(0), frames.size());
   // And a mix of every kind from cangen (extended, FD, BRS, ESI, RTR).
-  Child cangen({"cangen", "vcan0", "-m", "-n", "200", "-g", "0", "-p", "10"}, dir / "cangen.txt", dir / "cangen.err");
+  Child cangen({"cangen", "vcan0", "-m", "-n", std::to_string(kCangenFrames), "-g", "0", "-p", "10"},
+               dir / "cangen.txt", dir / "cangen.err");
   ASSERT_EQ(cangen.wait(), 0) << read_text(dir / "cangen.err");
-  ASSERT_EQ(tx.send(frame_of("7EE#EE")).value_or(0), 1u);
-  ASSERT_TRUE(test::wait_until([&] { return contains(log_file(), "7EE#EE"); }, std::chrono::milliseconds(5000)));
-  candump.terminate();
+  ASSERT_EQ(candump.wait(), 0) << read_text(dir / "err.txt");
   const auto file = log_file();
   auto reader = CandumpReader::open(file.string());
   ASSERT_TRUE(reader) << reader.error().message;
@@ -168,9 +163,9 @@ TEST_F(InteropVcan, LogsCandumpWritesParse) {
     auto next = reader->next(record);
     ASSERT_TRUE(next) << next.error().message;
     if (!*next) break;
-    if (record.frame.id != 0x7EF) records.push_back(record);
+    records.push_back(record);
   }
-  ASSERT_EQ(records.size(), frames.size() + 200 + 1);
+  ASSERT_EQ(records.size(), frames.size() + kCangenFrames);
   for (std::size_t i = 0; i < frames.size(); ++i) expect_same(frames[i], records[i].frame);
   std::size_t fd = 0, ext = 0, rtr = 0;
   std::int64_t previous = 0;
@@ -194,11 +189,20 @@ TEST_F(InteropVcan, LogsCandumpWritesParse) {
     line_start = end == std::string::npos ? text.size() : end + 1;
     auto parsed = parse_candump_line(line);
     ASSERT_TRUE(parsed) << line;
-    // candump 2020.11 writes FD flags without FDF like we do; RTR lengths it omits.
+    // candump 2020.11 omits RTR lengths, which we write.
     if (parsed->frame.is_rtr()) continue;
     std::array<char, kMaxCandumpLineLength> out{};
     const std::size_t n = format_candump_line(*parsed, out);
-    EXPECT_EQ(std::string_view(out.data(), n), line);
+    std::string ours(out.data(), n);
+    std::string theirs = line;
+    if (parsed->frame.is_fd()) {
+      // Kernels since 6.0 set CANFD_FDF (0x4) in received FD frames and candump prints the flags
+      // nibble as is (##4/##5); we write it without FDF (##0/##1) for older canplayers.
+      const std::size_t at = theirs.find("##") + 2;
+      const int nibble = std::stoi(theirs.substr(at, 1), nullptr, 16) & ~0x4;
+      theirs[at] = "0123456789ABCDEF"[nibble];
+    }
+    EXPECT_EQ(ours, theirs);
     ++compared;
   }
   EXPECT_GT(compared, 100u);
@@ -233,6 +237,8 @@ TEST_F(InteropVcan, MonitorPrintsWhatCangenSends) {
   Child json({test::cli_path().string(), "monitor", "--iface", "vcan0", "--count", "3", "--json"}, dir / "json.txt",
              dir / "json.err");
   ASSERT_TRUE(probe_until_seen(tx, dir / "json.txt", "\"id\":2031"));
+  const std::vector<Frame> three(3, frame_of("7EF#"));
+  ASSERT_EQ(tx.send_batch(three).value_or(0), 3u);  // at most 2 probes were printed: these end it
   EXPECT_EQ(json.wait(), 0) << read_text(dir / "json.err");
   const std::string text = read_text(dir / "json.txt");
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 3) << text;

@@ -179,8 +179,8 @@ Capture simulate_and_capture(const std::string& args, const TempDir& dir) {
   return c;
 }
 
-TEST(SimulatorVcanTest, CandumpDecodesToTheTruth) {
-  require_vcan();
+TEST(simulator_vcan, CandumpDecodesToTheTruth) {
+  ASSERT_NO_FATAL_FAILURE(require_vcan());
   TempDir dir;
   const Capture c = simulate_and_capture("--rate 200 --duration 2 --seed 77 --motion sine --sweep-turns 1 --sweep-period 2", dir);
   ASSERT_EQ(c.rc, 0);
@@ -227,8 +227,8 @@ TEST(SimulatorVcanTest, CandumpDecodesToTheTruth) {
   EXPECT_LT(max_offset_s, 0.3) << "frames left far from their scheduled times";
 }
 
-TEST(SimulatorVcanTest, SteppingBenchAndFaultsOnTheWire) {
-  require_vcan();
+TEST(simulator_vcan, SteppingBenchAndFaultsOnTheWire) {
+  ASSERT_NO_FATAL_FAILURE(require_vcan());
   TempDir dir;
   // 100 SENSOR_RAW_2 + 100 REF_ANGLE_2 frames per second.
   const Capture c = simulate_and_capture(

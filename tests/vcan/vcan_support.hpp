@@ -82,11 +82,23 @@ class Child {
     }
   }
   [[nodiscard]] bool started() const { return pid_ > 0; }
-  // Exit code (128+signal when killed by a signal).
-  int wait() {
+  // Exit code (128+signal when killed by a signal); after `timeout` the child is killed and the
+  // test fails, so that a stuck tool never hangs the suite.
+  int wait(std::chrono::milliseconds timeout = std::chrono::milliseconds(20000)) {
     if (done_) return code_;
     int status = 0;
-    while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) break;
+      if (r < 0 && errno != EINTR) return code_ = -1;
+      if (std::chrono::steady_clock::now() > deadline) {
+        ADD_FAILURE() << "child process " << pid_ << " did not exit in time: killed";
+        ::kill(pid_, SIGKILL);
+        ::waitpid(pid_, &status, 0);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     done_ = true;
     code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

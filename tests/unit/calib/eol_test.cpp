@@ -82,7 +82,10 @@ TEST(calib_nllsq, EstimatesHarmonicsOnIrregularSpacing) {
   EXPECT_NEAR(r->params.harmonics[3].x_cos, 0.02, tol);
   EXPECT_NEAR(r->params.harmonics[3].y_sin, 0.015, tol);
   EXPECT_NEAR(r->params.harmonics[2].x_cos, 0.0, tol);
-  EXPECT_LT(r->angle_error_peak_deg, 0.02);
+  // Calibration error on noise-free signals (the error at the samples includes their noise).
+  EXPECT_LT(test::calibration_error(truth, r->params, false).peak_deg, 0.02);
+  EXPECT_GT(test::calibration_error(truth, make_params(-3.0), false).peak_deg, 1.0);
+  EXPECT_LT(r->angle_error_rms_deg, 2.0 * 5e-4 * kDegPerRad);
 }
 
 TEST(calib_nllsq, DegenerateInputGivesStatus) {
@@ -169,7 +172,7 @@ TEST(calib_dft, EstimatesHarmonicsAndNeedsTwoKPlusTwoPoints) {
   EXPECT_NEAR(r->params.harmonics[3].x_cos, 0.02, tol);
   EXPECT_NEAR(r->params.harmonics[3].y_sin, 0.019, tol);
   EXPECT_NEAR(r->params.harmonics[2].x_cos, 0.004, tol);
-  EXPECT_LT(r->angle_error_peak_deg, 0.02);
+  EXPECT_LT(test::calibration_error(truth, r->params, false).peak_deg, 0.01);
   // 4 points: only the fundamental, with a warning; an explicit K needs N >= 2K+2.
   Noise none(4, 0.0);
   auto s4 = eol_samples(truth, 4, none);

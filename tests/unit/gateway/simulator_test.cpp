@@ -229,6 +229,7 @@ TEST(SimulatorTest, AdcBitsAndSaturationClip) {
   c.sensor_model.params.amplitude_x = 3000.0;  // beyond the 12-bit range of +-2048
   c.sensor_model.params.amplitude_y = 1500.0;
   c.sensor_model.saturation = 1400.0;
+  c.motion.speed_deg_s = 720.0;  // two turns
   std::int16_t xmin = 0, xmax = 0, ymin = 0, ymax = 0;
   for (const SimFrame& f : run_all(c)) {
     xmin = std::min(xmin, f.x_raw);
@@ -388,7 +389,7 @@ TEST(SimulatorTest, SteppingBenchRestsAtEquallySpacedPositions) {
     }
   }
   EXPECT_EQ(cyclic, static_cast<std::size_t>(std::ceil(c.duration_s / 0.01)));
-  EXPECT_GE(events, 15u);  // arrivals and departures at .105/.155 s offsets
+  EXPECT_EQ(events, 8u);  // arrivals and departures off the 10 ms grid: 0.105, 0.155, 0.415, 0.465, ...
   EXPECT_EQ(rest_angles.size(), 8u);
   // The first REF_ANGLE after each arrival says in position at once.
   for (int k = 1; k < 8; ++k) {
@@ -508,7 +509,7 @@ TEST(SimulatorTest, FaultsAppearAsCounted) {
   const protocol::E2eCounters& e = checker.counters();
   EXPECT_EQ(e.crc_error, 2u);
   EXPECT_EQ(e.repeated, 3u);
-  EXPECT_EQ(e.lost_frames, 4u + 2u);  // dropped frames, then the gap of 2
+  EXPECT_EQ(e.lost_frames, 2u + 4u + 2u);  // after the 2 bad-CRC frames, 4 dropped, the gap of 2
   EXPECT_EQ(e.resync, 1u);            // the gap of 9 exceeds max_delta
 
   for (std::size_t i = 0; i < frames.size(); ++i) {
@@ -788,10 +789,10 @@ TEST(SimulateCliTest, TruthMatchesDecodedLog) {
   EXPECT_EQ(row, 1001u);  // 500 Hz for 2 s plus one repeated copy
   EXPECT_EQ(refs, 200u);
   EXPECT_EQ(rows.front()[0], "1234.500000");
-  // The true angle: a sine of ±360° over 1.5 s.
+  // The true angle: the continuous bench (36 deg/s) replaces the sine motion.
   double hi = 0;
   for (const auto& r : rows) hi = std::max(hi, std::stod(r[1]));
-  EXPECT_NEAR(hi, 360.0, 0.01);
+  EXPECT_NEAR(hi, 36.0 * 1.998, 1e-6);
 
   const auto j = nlohmann::json::parse(slurp(summary));
   EXPECT_EQ(j["sensor_frames"], 1001);

@@ -79,8 +79,8 @@ struct RlsOptions {
 };
 
 // Recursive least squares on the Heydemann conic A·x² + B·y² + C·xy + D·x + E·y = 1 in coordinates
-// normalised by the EOL set. Statistics are kept per angular sector and each sector weighs the same
-// in the fit, so dwelling near one angle cannot wind up the estimate; an update is computed when at
+// normalised by the EOL set. Statistics are kept per angular sector and no sector weighs more than the
+// median sector in the fit, so dwelling near one angle cannot wind up the estimate; an update is computed when at
 // least min_update_coverage_deg of sectors were refreshed since the previous one. A new pass through a
 // sector (previous passes weighted by `forgetting`) starts only after the angle was at least two
 // sectors away, so noise jitter at a sector boundary does not restart passes.

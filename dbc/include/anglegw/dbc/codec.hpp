@@ -108,19 +108,31 @@ struct EncodeResult {
 
 // One signal's compiled extraction plan (implementation detail, exposed for inspection).
 struct SignalPlan {
+  // Hot: the no-branch extraction of every integer signal up to 63 bits (and 64-bit identity).
   std::uint32_t window = 0;     // first byte of the 8-byte load window
   std::uint32_t end = 0;        // payload bytes needed to hold the signal (last byte + 1)
   std::uint64_t mask = 0;       // low `length` bits
-  std::uint8_t shift = 0;       // LE: LSB offset in the window; BE: MSB offset from the window's top
-  std::uint8_t length = 0;      // bits 1..64
+  std::uint8_t rshift = 0;      // right shift of the (byte-swapped for Motorola) window
+  std::uint8_t sext = 0;        // sign extension shift (64 - length for signed, else 0)
+  std::uint8_t fast = 0;        // 0 generic, 1 identity, 2 double raw * factor + offset
+  std::uint8_t raw_kind = 0;    // Value::Kind of the raw value
   bool big_endian = false;
-  bool wide = false;            // spans 9 bytes: byte window+8 is needed too
-  bool is_signed = false;
-  bool is_multiplexer = false;
+  bool fast_encode = false;     // integer signal of at most 53 bits, not integer-scaled
   std::uint8_t conversion = 0;  // internal conversion kind
   std::uint8_t value_type = 0;  // ValueType
   double factor = 1;
   double offset = 0;
+  double raw_min = 0;           // raw range of the bits (fast_encode)
+  double raw_max = 0;
+  double phys_min = 0;          // declared physical range
+  double phys_max = 0;
+  bool has_range = false;
+  // Cold.
+  std::uint8_t shift = 0;       // LE: LSB offset in the window; BE: MSB offset from the window's top
+  std::uint8_t length = 0;      // bits 1..64
+  bool wide = false;            // spans 9 bytes: byte window+8 is needed too
+  bool is_signed = false;
+  bool is_multiplexer = false;
   std::int64_t int_factor = 1;
   std::int64_t int_offset = 0;
   std::int32_t multiplexer = -1;          // index of the selecting multiplexor, -1 if none
@@ -165,6 +177,8 @@ class MessageCodec {
   std::vector<std::uint32_t> order_;  // evaluation order: multiplexors before their children
   std::vector<MuxRange> selector_ranges_;
   std::uint32_t fast_length_ = 8;     // payloads at least this long take the no-copy path
+  std::uint32_t all_end_ = 0;         // payload length holding every signal
+  bool all_fast_ = false;             // every signal on the fast path
   bool multiplexed_ = false;
 };
 

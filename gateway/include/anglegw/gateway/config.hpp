@@ -35,6 +35,7 @@ struct SensorConfig {
   double rate_window_ms = 20.0;       // ANGLE_RATE: least-squares slope over this window
   double max_rate_deg_s = 2000.0;     // plausibility: larger steps raise SIGNAL_FAULT
   double step_tolerance_deg = 1.0;    // noise allowance on top of the max-rate step
+  int stuck_frames = 100;             // x and y both unchanged this many frames: SIGNAL_FAULT; 0 off
   double radius_min = 0.6;            // corrected radius band (signal quality)
   double radius_max = 1.4;
   double default_temperature_c = 25.0;  // when the input has no temperature role

@@ -68,6 +68,7 @@ struct PipelineCounters {
   std::uint64_t radius_faults = 0;
   std::uint64_t step_faults = 0;
   std::uint64_t status_faults = 0;   // SENSOR_STATUS not OK
+  std::uint64_t stuck_faults = 0;    // x and y frozen (stuck ADC)
   std::uint64_t input_timeouts = 0;  // input went stale (cyclic mode)
   std::uint64_t commands = 0;
   std::uint64_t commands_refused = 0;
@@ -183,6 +184,8 @@ class SensorPipeline {
   bool angle_saturated_ = false;
   bool was_stale_ = false;
   double last_persisted_angle_deg_ = 0.0;
+  double last_x_ = 0.0, last_y_ = 0.0;  // raw inputs of the previous frame (stuck detection)
+  int unchanged_frames_ = 0;
 
   // Cyclic scheduling (ns); 0 period = not cyclic
   std::int64_t angle_period_ns_ = 0;

@@ -108,7 +108,7 @@ struct TemperatureConfig {
 
 // Per-parameter drift, linear in (T − reference_c).
 struct DriftConfig {
-  double reference_c = 25.0;           // temperature at which SensorConfig::params hold
+  double reference_c = 25.0;           // temperature at which SensorModelConfig::params hold
   double offset_x_per_c = 0.0;         // counts / °C
   double offset_y_per_c = 0.0;
   double amplitude_x_rel_per_c = 0.0;  // relative: A(T) = A·(1 + k·(T − reference_c))
@@ -118,7 +118,7 @@ struct DriftConfig {
   double harmonics_rel_per_c = 0.0;    // relative, every harmonic coefficient
 };
 
-struct SensorConfig {
+struct SensorModelConfig {
   // Offsets, amplitudes and harmonics in ADC counts; harmonics[2..5] (the simulator accepts
   // orders 2 to 5; the model's higher orders must stay zero).
   calib::SensorParams params = default_params();
@@ -176,7 +176,7 @@ struct SimulatorConfig {
   int sensor = 1;             // 1: SENSOR_RAW / REF_ANGLE, 2: SENSOR_RAW_2 / REF_ANGLE_2
   std::int64_t epoch_ns = 1'700'000'000'000'000'000;  // timestamp of t = 0 (rounded to µs)
   std::string dbc_path;       // empty: the shipped dbc/anglegw.dbc (used by load_simulator_dbc)
-  SensorConfig sensor_model;
+  SensorModelConfig sensor_model;
   TemperatureConfig temperature;
   DriftConfig drift;
   MotionConfig motion;

@@ -1,0 +1,296 @@
+// The gateway pipeline end to end, in process: simulator frames through a real Gateway with the
+// shipped DBC and real calibration stores; ANGLE_OUT decoded with the real codec.
+
+#include "anglegw/gateway/pipeline.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "anglegw/calib/store.hpp"
+#include "gateway_harness.hpp"
+
+namespace anglegw::gateway {
+namespace {
+
+using test::error_stats;
+using test::GatewayHarness;
+using test::make_simulator;
+
+GatewayConfig config_in(const test::TempDir& dir) {
+  GatewayConfig config;
+  config.calib_path = (dir.path() / "calib.json").string();
+  return config;
+}
+
+SimulatorConfig sweep(double duration_s = 8.0) {
+  SimulatorConfig config;
+  config.seed = 7;
+  config.duration_s = duration_s;
+  config.motion.kind = MotionKind::kSineSweep;
+  config.motion.sweep_turns = 1.5;
+  config.motion.sweep_period_s = 4.0;
+  return config;
+}
+
+TEST(Pipeline, CalibratedSensorPublishesTheTrueMultiTurnAngle) {
+  test::TempDir dir;
+  auto simulator = make_simulator(sweep());
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const auto& out = harness.angles[0];
+  ASSERT_EQ(out.size(), simulator.summary().sensor_frames) << "one ANGLE_OUT per SENSOR_RAW";
+  // σ = 2 counts on A ≈ 10000: about 0.011° of noise per sample (seed 7).
+  const auto stats = error_stats(out, 0, out.size());
+  EXPECT_EQ(stats.count, out.size());
+  EXPECT_LT(stats.rms, 0.03);
+  EXPECT_LT(stats.peak, 0.12);
+  double max_abs_angle = 0;
+  for (const auto& a : out) {
+    EXPECT_TRUE(a.calibrated);
+    max_abs_angle = std::max(max_abs_angle, std::fabs(a.angle_deg));
+  }
+  EXPECT_GT(max_abs_angle, 500.0) << "the sweep spans ±1.5 turns";
+  EXPECT_EQ(harness.crc_failures, 0);
+  EXPECT_EQ(harness.counter_failures, 0);
+}
+
+TEST(Pipeline, UncalibratedSensorPublishesAndAdaptsOnline) {
+  test::TempDir dir;
+  SimulatorConfig sim_config;
+  sim_config.seed = 11;
+  sim_config.duration_s = 12.0;
+  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.motion.speed_deg_s = 120.0;
+  sim_config.sensor_model.params.offset_x = 400;   // 4 % of A
+  sim_config.sensor_model.params.offset_y = -300;
+  sim_config.sensor_model.params.amplitude_y = 9200;  // 8 % mismatch
+  sim_config.sensor_model.params.phase_y_deg = 3.0;
+  auto simulator = make_simulator(sim_config);
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const auto& out = harness.angles[0];
+  ASSERT_FALSE(out.empty());
+  EXPECT_TRUE(out.front().valid) << "uncalibrated still publishes a valid angle";
+  EXPECT_FALSE(out.front().calibrated);
+  EXPECT_TRUE(out.back().calibrated);
+  EXPECT_TRUE(out.back().online_active);
+  const auto before = error_stats(out, 0, 2000, true);
+  // The updates' bounded steps (5 % of A) converge within about 2.5 turns (7 s at 120 °/s).
+  const auto after = error_stats(out, out.size() * 2 / 3, out.size(), true);
+  // Raw atan2 with 4 % offsets and 8 % mismatch errs by degrees; the online conic fit leaves noise.
+  EXPECT_GT(before.peak, 1.0);
+  EXPECT_LT(after.rms, 0.05) << "before: rms " << before.rms << " peak " << before.peak;
+  EXPECT_LT(after.peak, 0.2);
+  EXPECT_GT(harness.gateway().pipelines()[0].counters().online_updates, 0u);
+}
+
+TEST(Pipeline, TemperatureTableFollowsARamp) {
+  test::TempDir dir;
+  SimulatorConfig sim_config = sweep(10.0);
+  sim_config.temperature.kind = TemperatureKind::kRamp;
+  sim_config.temperature.ramp_from_c = -20.0;
+  sim_config.temperature.ramp_to_c = 85.0;
+  sim_config.temperature.ramp_duration_s = 10.0;
+  sim_config.drift.offset_x_per_c = 2.0;  // 210 counts over the ramp
+  sim_config.drift.amplitude_y_rel_per_c = -0.0008;
+  auto simulator = make_simulator(sim_config);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {-20.0, 85.0})));
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].online = OnlineMethod::kOff;
+  GatewayHarness harness(config);
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const auto stats = error_stats(harness.angles[0], 0, harness.angles[0].size());
+  EXPECT_LT(stats.rms, 0.03);
+  EXPECT_LT(stats.peak, 0.12);
+}
+
+struct FaultCase {
+  FaultKind kind;
+  std::uint32_t count;
+};
+
+class PipelineFaults : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(PipelineFaults, InjectedFaultIsCountedFlaggedAndNeverValid) {
+  const FaultCase fault = GetParam();
+  test::TempDir dir;
+  SimulatorConfig sim_config;
+  sim_config.seed = 3;
+  sim_config.duration_s = 3.0;
+  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.faults.push_back({fault.kind, 1.0, fault.count, 0.5, 3});
+  auto simulator = make_simulator(sim_config);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const auto injected = simulator.fault_counts()[fault.kind];
+  ASSERT_GT(injected, 0u);
+  const PipelineCounters& counters = harness.gateway().pipelines()[0].counters();
+  const auto& out = harness.angles[0];
+  std::size_t faulty_outputs = 0, invalid_faulty = 0, flagged = 0;
+  for (const auto& a : out) {
+    if (a.input_faulty) {
+      ++faulty_outputs;
+      if (!a.valid) ++invalid_faulty;
+    }
+    if (a.signal_fault || a.input_error) ++flagged;
+  }
+  switch (fault.kind) {
+    case FaultKind::kBadCrc:
+      EXPECT_EQ(counters.e2e.crc_error, injected);
+      EXPECT_EQ(invalid_faulty, faulty_outputs);
+      break;
+    case FaultKind::kRepeated:
+      EXPECT_EQ(counters.e2e.repeated, injected);
+      EXPECT_EQ(invalid_faulty, injected) << "the copy is rejected, never used";
+      break;
+    case FaultKind::kDropped:
+      EXPECT_EQ(counters.e2e.lost_frames, injected);
+      break;
+    case FaultKind::kCounterGap:
+      // A skip of 2 values is within max_delta (3): accepted, the skipped values counted lost.
+      EXPECT_EQ(counters.e2e.lost_frames, simulator.fault_counts().counter_values_skipped);
+      break;
+    case FaultKind::kSaturated:
+    case FaultKind::kMagnetLoss:
+      EXPECT_EQ(counters.status_faults, injected);
+      EXPECT_EQ(invalid_faulty, faulty_outputs);
+      break;
+    case FaultKind::kStuck:
+      // Frozen x and y are plausible at first; after stuck_frames (100) they are flagged.
+      EXPECT_GE(counters.stuck_faults, 3u * (fault.count - 100u));
+      EXPECT_LE(counters.stuck_faults, 3u * (fault.count - 100u + 2u));
+      break;
+  }
+  EXPECT_GT(flagged, 0u) << "the fault raised SIGNAL_FAULT or INPUT_ERROR";
+  // INPUT_ERROR is held for 100 ms after an E2E event.
+  if (fault.kind == FaultKind::kBadCrc) {
+    std::size_t held = 0;
+    for (const auto& a : out) held += a.input_error ? 1 : 0;
+    EXPECT_GE(held, 3u * 100u) << "three events, each holding INPUT_ERROR for 100 ms at 1 kHz";
+  }
+  // Every output frame passes an independent E2E check.
+  EXPECT_EQ(harness.crc_failures, 0);
+  EXPECT_EQ(harness.counter_failures, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllKinds, PipelineFaults,
+                         ::testing::Values(FaultCase{FaultKind::kBadCrc, 2}, FaultCase{FaultKind::kRepeated, 1},
+                                           FaultCase{FaultKind::kDropped, 2}, FaultCase{FaultKind::kCounterGap, 2},
+                                           FaultCase{FaultKind::kSaturated, 5}, FaultCase{FaultKind::kMagnetLoss, 5},
+                                           FaultCase{FaultKind::kStuck, 150}),
+                         [](const ::testing::TestParamInfo<FaultCase>& param_info) {
+                           return std::string(to_string(param_info.param.kind));
+                         });
+
+TEST(Pipeline, AngleStepFasterThanMaxRateIsASignalFault) {
+  test::TempDir dir;
+  SimulatorConfig sim_config;
+  sim_config.duration_s = 2.0;
+  sim_config.motion.kind = MotionKind::kSteps;
+  sim_config.motion.step_deg = 40.0;
+  sim_config.motion.step_transition_s = 0.0;  // an instantaneous 40° jump: 40000 °/s at 1 kHz
+  sim_config.motion.step_dwell_s = 0.5;
+  auto simulator = make_simulator(sim_config);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const auto& counters = harness.gateway().pipelines()[0].counters();
+  EXPECT_GT(counters.step_faults, 0u);
+  for (const auto& a : harness.angles[0]) {
+    if (a.signal_fault) {
+      EXPECT_FALSE(a.valid);
+    }
+  }
+}
+
+TEST(Pipeline, NoValidAngleBeforeTheFirstFrameAndNoNaN) {
+  test::TempDir dir;
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].mode = OutputMode::kCyclic;
+  GatewayHarness harness(config);
+  ASSERT_TRUE(harness.ok());
+  harness.tick_until(1'000'000'000);  // start the schedule at t = 1 s
+  harness.tick_until(1'100'000'000);
+  ASSERT_GE(harness.angles[0].size(), 9u);
+  for (const auto& a : harness.angles[0]) {
+    EXPECT_FALSE(a.valid);
+    EXPECT_TRUE(a.input_stale);
+    EXPECT_EQ(a.angle_deg, 0.0);
+    EXPECT_EQ(a.rate_deg_s, 0.0);
+  }
+}
+
+TEST(Pipeline, CyclicModeGoesStaleWhenInputStops) {
+  test::TempDir dir;
+  SimulatorConfig sim_config;
+  sim_config.duration_s = 1.0;
+  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  auto simulator = make_simulator(sim_config);
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].mode = OutputMode::kCyclic;
+  GatewayHarness harness(config);
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  ASSERT_GE(harness.angles[0].size(), 95u) << "10 ms cycle over 1 s";
+  EXPECT_TRUE(harness.angles[0].back().valid);
+  harness.tick_until(sim_config.epoch_ns + 1'200'000'000);
+  EXPECT_TRUE(harness.angles[0].back().input_stale);
+  EXPECT_FALSE(harness.angles[0].back().valid);
+  EXPECT_EQ(harness.gateway().pipelines()[0].counters().input_timeouts, 1u);
+}
+
+TEST(Pipeline, AngleBeyondTheSignalRangeSaturatesInvalid) {
+  test::TempDir dir;
+  SimulatorConfig sim_config;
+  sim_config.duration_s = 7.0;
+  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.motion.speed_deg_s = 720.0;  // 5040° after 7 s; ANGLE holds ±4194.304°
+  auto simulator = make_simulator(sim_config);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const auto& last = harness.angles[0].back();
+  EXPECT_FALSE(last.valid);
+  EXPECT_NEAR(last.angle_deg, 4194.3035, 1e-3);
+  EXPECT_GT(harness.gateway().pipelines()[0].counters().saturated, 0u);
+}
+
+TEST(Pipeline, TwoSensorsInOneGatewayStayApart) {
+  test::TempDir dir;
+  GatewayConfig config = config_in(dir);
+  config.sensors = {SensorConfig{}, SensorConfig{}};
+  config.sensors[1].number = 2;
+  SimulatorConfig one = sweep(2.0), two = sweep(2.0);
+  two.sensor = 2;
+  two.motion.kind = MotionKind::kConstantSpeed;
+  two.motion.speed_deg_s = -45.0;
+  auto sim1 = make_simulator(one), sim2 = make_simulator(two);
+  GatewayHarness harness(config);
+  ASSERT_TRUE(harness.ok());
+  SimFrame a, b;
+  bool more_a = sim1.next(a), more_b = sim2.next(b);
+  while (more_a || more_b) {
+    if (more_a && (!more_b || a.frame.timestamp_ns <= b.frame.timestamp_ns)) {
+      harness.feed(a.frame, a.angle_deg);
+      more_a = sim1.next(a);
+    } else {
+      harness.feed(b.frame, b.angle_deg);
+      more_b = sim2.next(b);
+    }
+  }
+  EXPECT_EQ(harness.angles[0].size(), sim1.summary().sensor_frames);
+  EXPECT_EQ(harness.angles[1].size(), sim2.summary().sensor_frames);
+  EXPECT_LT(harness.angles[1].back().angle_deg, -80.0) << "sensor 2 turned the other way";
+}
+
+}  // namespace
+}  // namespace anglegw::gateway
