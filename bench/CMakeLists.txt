@@ -16,3 +16,9 @@ foreach(source ${accuracy_sources})
   target_link_libraries(${name} PRIVATE anglegw_gateway)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endforeach()
+# Live comparison helpers (bench/live_bench.sh): a plain forwarder on the gateway's transport and a
+# latency/loss probe with kernel receive timestamps.
+add_executable(forwarder ${CMAKE_CURRENT_SOURCE_DIR}/forwarder.cpp)
+target_link_libraries(forwarder PRIVATE anglegw_gateway)
+add_executable(latency_probe ${CMAKE_CURRENT_SOURCE_DIR}/latency_probe.cpp)
+set_target_properties(forwarder latency_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -21,6 +21,7 @@ bash vcan-scripts/install-deps.sh || { echo "test.sh: installing dependencies fa
 
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+export CCACHE_BASEDIR=$root  # relative paths in the cache key: clean clones elsewhere hit the cache too
 
 build() {  # build PRESET [TARGETS...]
   local preset=$1; shift

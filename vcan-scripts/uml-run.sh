@@ -36,6 +36,8 @@ mkdir -p /lib/modules/\$(uname -r) 2>/dev/null
 mount --bind $modules_dir /lib/modules/\$(uname -r)
 for module in can can-raw can-bcm can-gw vcan vxcan sch_tbf; do modprobe \$module || echo "uml-run: modprobe \$module failed"; done
 ip link set lo up
+# One slow CPU: let bursts queue instead of dropping them before any socket sees them.
+sysctl -q -w net.core.netdev_max_backlog=10000 net.core.rmem_max=8388608 net.core.rmem_default=1048576 2>/dev/null
 for interface in vcan0 vcan1; do ip link add dev \$interface type vcan && ip link set \$interface up; done
 umount /lib/modules/\$(uname -r)
 bash $work/cmd.sh < /dev/null > $work/out 2>&1 &

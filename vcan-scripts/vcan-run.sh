@@ -19,4 +19,5 @@ if [ "$mode" = native ] || { [ "$mode" = auto ] && native_vcan_available; }; the
   exec "$@"
 fi
 echo "vcan-run: this kernel has no vcan; running inside User-Mode Linux" >&2
+export ANGLEGW_IN_UML=1  # lets scripts inside pick rates one slow UML CPU sustains
 exec "$here/uml-run.sh" "$@"

@@ -471,6 +471,10 @@ EncodeResult MessageCodec::encode_signal(std::size_t index, const EncodeValue& v
   std::uint64_t raw = 0;
   const EncodeResult r = to_raw(index, value, raw, options);
   if (!r.ok()) return r;
+  if (payload.size() >= fast_length_) {  // every window lies inside the payload: in place
+    insert(p, payload.data(), raw);
+    return {};
+  }
   alignas(8) std::uint8_t buffer[kBufferSize] = {};
   const std::size_t copy = std::min<std::size_t>(payload.size(), kBufferSize - 8);
   if (copy) std::memcpy(buffer, payload.data(), copy);

@@ -188,7 +188,8 @@ void Gateway::persist(std::int64_t now_ns) noexcept {
 void Gateway::flush_stores() {
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
-    store_writer_->post(i, pipelines_[i].persist_state());
+    // The current state, not the last posted snapshot (which lags the angle by up to 30°).
+    store_writer_->replace(i, pipelines_[i].calibration_for_store());
     posted_generation_[i] = pipelines_[i].persist_state().generation;
   }
   store_writer_->flush();
@@ -258,7 +259,7 @@ bool Gateway::any_fd_output() const noexcept {
   return false;
 }
 
-std::string Gateway::stats_json(std::int64_t now_ns) const {
+std::string Gateway::stats_json(std::int64_t now_ns, const LinkStats* link) const {
   nlohmann::json sensors = nlohmann::json::array();
   for (const auto& pipeline : pipelines_) {
     const PipelineCounters& c = pipeline.counters();
@@ -286,9 +287,21 @@ std::string Gateway::stats_json(std::int64_t now_ns) const {
                        {"turn_unknown", pipeline.turn_unknown()},
                        {"angle_deg", pipeline.last_angle_deg()},
                        {"rate_deg_s", pipeline.last_rate_deg_s()},
-                       {"temperature_c", pipeline.temperature_c()}});
+                       {"temperature_c", pipeline.temperature_c()},
+                       {"input_period_ms", pipeline.input_period_ms()}});
   }
   nlohmann::json line = {{"timestamp", static_cast<double>(now_ns) * 1e-9}, {"sensors", sensors}};
+  if (link) {
+    line["input"] = {{"interface", link->input_interface},
+                     {"received", link->received},
+                     {"kernel_dropped", link->kernel_dropped},
+                     {"error_frames", link->error_frames}};
+    line["output"] = {{"interface", link->output_interface},
+                      {"sent", link->sent},
+                      {"send_dropped", link->send_dropped},
+                      {"send_retries", link->send_retries}};
+    line["link_transitions"] = link->link_transitions;
+  }
   if (store_writer_) {
     line["store_writes"] = store_writer_->writes();
     line["store_failures"] = store_writer_->failures();

@@ -254,7 +254,17 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
     flush_sends();
     gateway.persist(now_ns);
     if (now_ns >= next_stats_ns) {
-      std::printf("%s\n", gateway.stats_json(now_ns).c_str());
+      LinkStats io;
+      io.input_interface = config.iface_in;
+      io.output_interface = config.iface_out;
+      io.received = input->counters().received;
+      io.kernel_dropped = input->counters().kernel_dropped;
+      io.error_frames = input->counters().error_frames;
+      io.link_transitions = input->counters().link_transitions + (separate_output ? output.counters().link_transitions : 0);
+      io.sent = output.counters().sent;
+      io.send_dropped = output.counters().send_dropped;
+      io.send_retries = output.counters().send_retries;
+      std::printf("%s\n", gateway.stats_json(now_ns, &io).c_str());
       std::fflush(stdout);
       next_stats_ns += stats_period_ns;
       if (next_stats_ns <= now_ns) next_stats_ns = now_ns + stats_period_ns;

@@ -57,10 +57,11 @@ Result<SensorPipeline, std::string> SensorPipeline::create(const SensorConfig& c
   protocol::E2eConfig input_e2e = pipeline.input_->e2e;
   input_e2e.max_delta = static_cast<std::uint8_t>(config.counter_max_delta);
   const std::int64_t input_cycle_ns = period_ns(config.input_cycle_ms, pipeline.input_);
-  pipeline.stale_timeout_ns_ =
-      static_cast<std::int64_t>(config.stale_timeout_cycles * static_cast<double>(input_cycle_ns > 0 ? input_cycle_ns : kNsPerMs));
-  // After a gap longer than the stale timeout the counter history means nothing: resynchronise.
-  input_e2e.timeout_ns = pipeline.stale_timeout_ns_;
+  if (input_cycle_ns > 0) pipeline.input_period_ns_ = input_cycle_ns;
+  pipeline.configured_period_ns_ = pipeline.input_period_ns_;
+  // The input timeout follows the measured cycle (input_timeout_ns()), so the E2E checker's own
+  // fixed timeout is off: the pipeline resynchronises it after a timeout.
+  input_e2e.timeout_ns = 0;
   pipeline.input_checker_ = protocol::E2eChecker(input_e2e);
   if (pipeline.command_) pipeline.command_checker_ = protocol::E2eChecker(pipeline.command_->e2e);
   for (std::size_t slot = 0; slot < protocol::kMessageSlotCount; ++slot) {
@@ -181,13 +182,22 @@ void SensorPipeline::online_add(double x, double y, double temperature_c) noexce
 void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBuffer& out) noexcept {
   const std::int64_t now_ns = to_microsecond_grid(frame.timestamp_ns);
   ++counters_.received;
+  // The first frame after a timeout resynchronises the counter: accepted, counted and flagged.
+  const bool timed_out = last_accepted_rx_ns_ >= 0 && now_ns - last_accepted_rx_ns_ > input_timeout_ns();
+  if (timed_out) input_checker_.reset();
   const protocol::E2eResult e2e = input_checker_.check(frame.payload(), now_ns);
+  if (timed_out && e2e.accepted()) {
+    ++counters_.timeout_resyncs;
+    input_error_.trigger(now_ns);
+  }
   counters_.e2e = input_checker_.counters();
+  counters_.e2e.resync += counters_.timeout_resyncs;
   input_error_.update(e2e.status, now_ns);
   signal_fault_ = false;
   last_sample_valid_ = false;
 
   if (e2e.accepted()) {
+    advance_sender_clock(e2e, now_ns);
     const auto x = roles_->read(Role::kRawX, frame.payload());
     const auto y = roles_->read(Role::kRawY, frame.payload());
     if (const auto temperature = roles_->read(Role::kTemperature, frame.payload())) temperature_c_ = *temperature;
@@ -216,7 +226,10 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
       } else {
         // Plausibility: no faster than max_rate since the last valid frame. After a gap too long
         // to judge, continuity is re-checked by the turn tracker instead.
-        const double gap_s = static_cast<double>(now_ns - last_valid_ns_) * 1e-9;
+        // The step limit takes the longer of the sender's and the receiver's view of the gap, so
+        // neither bunched receive times nor a mis-declared cycle raise a false fault.
+        const double gap_s = static_cast<double>(std::max(sender_time_ns_ - last_valid_sender_ns_,
+                                                          now_ns - last_valid_ns_)) * 1e-9;
         const bool long_gap = !have_valid_ || gap_s * config_.max_rate_deg_s > 180.0;
         if (have_valid_ && long_gap) tracker_.mark_gap();
         if (!long_gap) {
@@ -231,10 +244,11 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
           const TurnTracker::Update turn = tracker_.update(sample.angle_deg);
           last_single_deg_ = sample.angle_deg;
           last_valid_ns_ = now_ns;
+          last_valid_sender_ns_ = sender_time_ns_;
           last_sample_valid_ = true;
           if (!turn.turn_unknown || turn.settled_by_policy) {
             last_angle_deg_ = turn.angle_deg - zero_offset_deg_;
-            last_rate_deg_s_ = rate_.add(now_ns, last_angle_deg_);
+            last_rate_deg_s_ = rate_.add(sender_time_ns_, last_angle_deg_);
             have_valid_ = true;
           }
           if (turn.turn_changed || turn.settled_by_policy ||
@@ -249,6 +263,39 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
   }
   if (was_stale_) was_stale_ = false;
   if (angle_period_ns_ == 0) emit_angle(now_ns, out);
+}
+
+void SensorPipeline::advance_sender_clock(const protocol::E2eResult& e2e, std::int64_t now_ns) noexcept {
+  const bool has_counter = input_checker_.config().counter.present();
+  // Continuity by the counter: the frames since the last accepted one are known exactly.
+  const bool continuous = has_counter && last_accepted_rx_ns_ >= 0 &&
+                          (e2e.status == protocol::E2eStatus::kOk || e2e.status == protocol::E2eStatus::kLost);
+  const std::int64_t steps = 1 + e2e.lost;
+  if (last_accepted_rx_ns_ < 0) {
+    sender_time_ns_ = now_ns;
+  } else if (continuous) {
+    sender_time_ns_ += steps * input_period_ns_;
+  } else {
+    sender_time_ns_ += std::max(now_ns - last_accepted_rx_ns_, input_period_ns_);
+  }
+  // Measure the cycle over about a second of frames (lost ones included): bursts and jitter average
+  // out, and a sender faster or slower than its DBC's GenMsgCycleTime is followed. A pause longer
+  // than that second restarts the measurement.
+  if (last_accepted_rx_ns_ < 0 || now_ns - last_accepted_rx_ns_ > 1'000'000'000) {
+    period_anchor_ns_ = now_ns;
+    period_anchor_frames_ = 0;
+  } else {
+    period_anchor_frames_ += continuous ? steps : 1;
+    // A first estimate after 20 frames, then one per second.
+    const bool first = !period_measured_ && period_anchor_frames_ >= 20 && now_ns - period_anchor_ns_ >= 20'000'000;
+    if (first || now_ns - period_anchor_ns_ >= 1'000'000'000) {
+      period_measured_ = true;
+      input_period_ns_ = std::max<std::int64_t>((now_ns - period_anchor_ns_) / period_anchor_frames_, 1000);
+      period_anchor_ns_ = now_ns;
+      period_anchor_frames_ = 0;
+    }
+  }
+  last_accepted_rx_ns_ = now_ns;
 }
 
 void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept {
@@ -278,9 +325,14 @@ void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept
   if (out.push(frame)) ++counters_.sent;
 }
 
+std::int64_t SensorPipeline::input_timeout_ns() const noexcept {
+  const std::int64_t cycle = std::max(configured_period_ns_, input_period_ns_);
+  return static_cast<std::int64_t>(config_.stale_timeout_cycles * static_cast<double>(cycle));
+}
+
 bool SensorPipeline::stale(std::int64_t now_ns) const noexcept {
   if (!have_valid_) return true;
-  return now_ns - last_valid_ns_ > stale_timeout_ns_;
+  return now_ns - last_valid_ns_ > input_timeout_ns();
 }
 
 void SensorPipeline::process_command_frame(const protocol::Frame& frame, OutputBuffer& out) noexcept {
@@ -322,7 +374,9 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
     case Command::kNop:
       return CommandResult::kDone;
     case Command::kSetZero: {
-      if (!last_sample_valid_ || stale(now_ns)) return CommandResult::kRefusedNoValidAngle;
+      // A valid sample must be recent; not stale(), which also needs a published angle: after a
+      // restart with TURN_UNKNOWN none was ever published, and SET_ZERO is what settles it.
+      if (!last_sample_valid_ || now_ns - last_valid_ns_ > input_timeout_ns()) return CommandResult::kRefusedNoValidAngle;
       if (std::fabs(last_rate_deg_s_) >= config_.set_zero_max_rate_deg_s) return CommandResult::kRefusedRateTooHigh;
       if (tracker_.turn_unknown()) tracker_.rebase(last_single_deg_);
       zero_offset_deg_ = tracker_.state().angle_deg;
@@ -517,6 +571,13 @@ void SensorPipeline::adopt_runtime_state(const SensorPipeline& previous) noexcep
   have_valid_ = previous.have_valid_;
   last_sample_valid_ = previous.last_sample_valid_;
   last_valid_ns_ = previous.last_valid_ns_;
+  sender_time_ns_ = previous.sender_time_ns_;
+  last_valid_sender_ns_ = previous.last_valid_sender_ns_;
+  last_accepted_rx_ns_ = previous.last_accepted_rx_ns_;
+  input_period_ns_ = previous.input_period_ns_;
+  period_anchor_ns_ = previous.period_anchor_ns_;
+  period_anchor_frames_ = previous.period_anchor_frames_;
+  period_measured_ = previous.period_measured_;
   last_single_deg_ = previous.last_single_deg_;
   last_angle_deg_ = previous.last_angle_deg_;
   last_rate_deg_s_ = previous.last_rate_deg_s_;

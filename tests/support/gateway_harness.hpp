@@ -137,6 +137,7 @@ class GatewayHarness {
   std::vector<AngleOut> angles[2];
   std::vector<Ack> acks[2];
   std::vector<protocol::Frame> other_frames;  // GW_STATUS, CALIB_PARAMS
+  std::vector<protocol::Frame> outputs;       // every output frame, in the order produced
   int crc_failures = 0;
   int counter_failures = 0;
 
@@ -144,6 +145,7 @@ class GatewayHarness {
   void collect(gateway::OutputBuffer& out, double truth_deg, bool faulty) {
     for (std::size_t i = 0; i < out.count; ++i) {
       const protocol::Frame& frame = out.frames[i];
+      outputs.push_back(frame);
       bool matched = false;
       for (int sensor = 1; sensor <= 2 && !matched; ++sensor) {
         const auto& r = roles(sensor);

@@ -325,7 +325,8 @@ TEST_F(TransportVcan, EnobufsBackPressureRetriesThenCountsDropsWithoutSpinning) 
   const double cpu_before = cpu_seconds();
   const auto wall_before = std::chrono::steady_clock::now();
   std::size_t accepted = 0;
-  for (std::size_t done = 0; done < kFrames; done += batch.size()) {
+  std::size_t calls = 0;
+  for (std::size_t done = 0; done < kFrames; done += batch.size(), ++calls) {
     const std::size_t n = std::min(batch.size(), kFrames - done);
     auto sent = tx.send_batch(std::span<const Frame>(batch.data(), n));
     ASSERT_TRUE(sent) << sent.error().message;
@@ -342,8 +343,9 @@ TEST_F(TransportVcan, EnobufsBackPressureRetriesThenCountsDropsWithoutSpinning) 
   EXPECT_GT(c.send_retries, 0u) << "no ENOBUFS seen: the qdisc did not push back";
   EXPECT_GT(c.send_dropped, 0u);
   EXPECT_GT(c.sent, 0u);
-  // Retries wait instead of spinning: far less CPU than wall time (loose bound).
-  EXPECT_LT(cpu, 0.5 * wall + 0.05);
+  // Retries wait (doubling backoff within the 20 ms budget) instead of spinning: a spin would retry
+  // thousands of times per call. Counted, not timed: UML's CPU time under load says nothing.
+  EXPECT_LE(c.send_retries, 20u * calls) << calls << " send_batch calls";
   // Every frame the kernel accepted reached the receiver, none twice.
   const auto got = receive_n(rx, accepted, 5000);
   EXPECT_EQ(got.size(), accepted);

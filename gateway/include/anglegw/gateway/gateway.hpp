@@ -35,6 +35,13 @@ struct LoadedDbc {
 // The role map of a sensor: shipped defaults for its number, then the config's overrides.
 [[nodiscard]] Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor);
 
+// Transport counters of a live run, for the --stats line.
+struct LinkStats {
+  std::string input_interface, output_interface;
+  std::uint64_t received = 0, kernel_dropped = 0, error_frames = 0, link_transitions = 0;
+  std::uint64_t sent = 0, send_dropped = 0, send_retries = 0;
+};
+
 class Gateway {
  public:
   using LogFunction = std::function<void(const std::string& message, bool error)>;
@@ -70,7 +77,7 @@ class Gateway {
   [[nodiscard]] const GatewayConfig& config() const { return config_; }
   [[nodiscard]] bool any_fd_output() const noexcept;
   // One JSON object (a line) with every counter: for --stats.
-  [[nodiscard]] std::string stats_json(std::int64_t now_ns) const;
+  [[nodiscard]] std::string stats_json(std::int64_t now_ns, const LinkStats* link = nullptr) const;
 
  private:
   Gateway() = default;

@@ -69,6 +69,7 @@ struct PipelineCounters {
   std::uint64_t step_faults = 0;
   std::uint64_t status_faults = 0;   // SENSOR_STATUS not OK
   std::uint64_t stuck_faults = 0;    // x and y frozen (stuck ADC)
+  std::uint64_t timeout_resyncs = 0; // counter resynchronised after an input timeout (in e2e.resync too)
   std::uint64_t input_timeouts = 0;  // input went stale (cyclic mode)
   std::uint64_t commands = 0;
   std::uint64_t commands_refused = 0;
@@ -132,6 +133,8 @@ class SensorPipeline {
   [[nodiscard]] bool turn_unknown() const noexcept { return tracker_.turn_unknown(); }
   [[nodiscard]] double temperature_c() const noexcept { return temperature_c_; }
   [[nodiscard]] double online_quality() const noexcept { return online_quality_; }
+  // The input cycle as measured over the last second of frames (the configured one before that).
+  [[nodiscard]] double input_period_ms() const noexcept { return static_cast<double>(input_period_ns_) * 1e-6; }
   [[nodiscard]] const SensorConfig& config() const noexcept { return config_; }
 
  private:
@@ -147,7 +150,9 @@ class SensorPipeline {
   void emit_status_page(std::int64_t now_ns, OutputBuffer& out) noexcept;
   void emit_params_page(std::int64_t now_ns, int page, OutputBuffer& out) noexcept;
   void mark_persist(bool urgent) noexcept;
+  void advance_sender_clock(const protocol::E2eResult& e2e, std::int64_t now_ns) noexcept;
   [[nodiscard]] bool stale(std::int64_t now_ns) const noexcept;
+  [[nodiscard]] std::int64_t input_timeout_ns() const noexcept;
 
   SensorConfig config_;
   const protocol::ResolvedRoles* roles_;
@@ -184,6 +189,15 @@ class SensorPipeline {
   bool angle_saturated_ = false;
   bool was_stale_ = false;
   double last_persisted_angle_deg_ = 0.0;
+  // Sender clock: the sensor's cycle × frames elapsed by its E2E counter. Rate and plausibility use
+  // it, not kernel receive times, which USB adapters and loaded hosts deliver in bunches.
+  std::int64_t sender_time_ns_ = 0;
+  std::int64_t last_valid_sender_ns_ = 0;
+  std::int64_t last_accepted_rx_ns_ = -1;
+  std::int64_t input_period_ns_ = 1'000'000;  // configured / DBC cycle, then measured
+  std::int64_t period_anchor_ns_ = 0;
+  std::int64_t period_anchor_frames_ = 0;
+  bool period_measured_ = false;
   double last_x_ = 0.0, last_y_ = 0.0;  // raw inputs of the previous frame (stuck detection)
   int unchanged_frames_ = 0;
 
@@ -191,7 +205,7 @@ class SensorPipeline {
   std::int64_t angle_period_ns_ = 0;
   std::int64_t status_period_ns_ = 0;
   std::int64_t params_period_ns_ = 0;
-  std::int64_t stale_timeout_ns_ = 0;
+  std::int64_t configured_period_ns_ = 1'000'000;
   std::int64_t next_angle_ns_ = 0;
   std::int64_t next_status_ns_ = 0;
   std::int64_t next_params_ns_ = 0;

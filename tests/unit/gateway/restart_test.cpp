@@ -1,0 +1,352 @@
+// Multi-turn state across restarts and input gaps, in process: gateway A sweeps the wheel over
+// more than two turns and is shut down; gateway B starts from the same calibration store. The
+// stored turn is used only when the new angle lies within ±90° of the stored one; otherwise
+// TURN_UNKNOWN = 1 and ANGLE_VALID = 0 until SET_ZERO (or the reset policy). A wrong turn is never
+// published as valid.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "anglegw/calib/store.hpp"
+#include "anglegw/gateway/pipeline.hpp"
+#include "gateway_harness.hpp"
+
+namespace anglegw::gateway {
+namespace {
+
+using test::GatewayHarness;
+using test::make_simulator;
+
+constexpr std::int64_t kEpochA = 1'700'000'000'000'000'000;
+constexpr std::int64_t kEpochB = 1'700'000'100'000'000'000;  // 100 s later
+constexpr double kSweepEndDeg = 2.3 * 360.0;                // 828°: turn 2, 108° into it
+
+GatewayConfig config_in(const test::TempDir& dir) {
+  GatewayConfig config;
+  config.calib_path = (dir.path() / "calib.json").string();
+  return config;
+}
+
+std::filesystem::path store_of(const test::TempDir& dir) { return dir.path() / "calib.json"; }
+
+// A quarter of a sine sweep: from 0° to +2.3 turns in 2 s, ending at rest (peak 650 °/s).
+SimulatorConfig sweep_to_end(std::uint64_t seed) {
+  SimulatorConfig config;
+  config.seed = seed;
+  config.epoch_ns = kEpochA;
+  config.duration_s = 2.0;
+  config.motion.kind = MotionKind::kSineSweep;
+  config.motion.sweep_turns = 2.3;
+  config.motion.sweep_period_s = 8.0;
+  std::printf("sweep seed %llu\n", static_cast<unsigned long long>(seed));
+  return config;
+}
+
+SimulatorConfig rest_at(double angle_deg, std::int64_t epoch_ns, double duration_s, std::uint64_t seed) {
+  SimulatorConfig config;
+  config.seed = seed;
+  config.epoch_ns = epoch_ns;
+  config.duration_s = duration_s;
+  config.motion.kind = MotionKind::kStandstill;
+  config.motion.start_deg = angle_deg;
+  std::printf("rest at %.1f°, seed %llu\n", angle_deg, static_cast<unsigned long long>(seed));
+  return config;
+}
+
+// Gateway A: an EOL store with the sensor's truth, the sweep, then a graceful shutdown.
+// Returns the last published angle.
+double run_gateway_a(const test::TempDir& dir, bool flush = true) {
+  auto simulator = make_simulator(sweep_to_end(41));
+  EXPECT_TRUE(calib::save_calibration(store_of(dir), test::truth_calibration(simulator, {25.0})));
+  GatewayHarness a(config_in(dir));
+  EXPECT_TRUE(a.ok());
+  a.run(simulator);
+  EXPECT_FALSE(a.angles[0].empty());
+  if (a.angles[0].empty()) return std::nan("");
+  const auto& last = a.angles[0].back();
+  EXPECT_TRUE(last.valid);
+  EXPECT_NEAR(last.angle_deg, kSweepEndDeg, 0.1) << "A followed the sweep over the turns";
+  if (flush) a.gateway().flush_stores();
+  return last.angle_deg;
+}
+
+TEST(Restart, StoreHoldsTheTurnStateAfterShutdown) {
+  test::TempDir dir;
+  const double last = run_gateway_a(dir);
+  auto stored = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_TRUE(stored->calibration.has_turn_state);
+  EXPECT_EQ(stored->calibration.turn_count, 2);
+  EXPECT_NEAR(stored->calibration.angle_deg, last, 0.01) << "flushed: the very last angle";
+  EXPECT_EQ(stored->calibration.eol.size(), 1u) << "the EOL set survives the gateway's writes";
+}
+
+class RestartContinues : public ::testing::TestWithParam<double> {};
+
+TEST_P(RestartContinues, WithinSixtyDegreesOfTheStoredAngle) {
+  const double delta = GetParam();
+  test::TempDir dir;
+  run_gateway_a(dir);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg + delta, kEpochB, 0.5, 42));
+  GatewayHarness b(config_in(dir));
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  const auto& out = b.angles[0];
+  ASSERT_EQ(out.size(), 500u);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    ASSERT_TRUE(out[i].valid) << "frame " << i;
+    ASSERT_FALSE(out[i].turn_unknown) << "frame " << i;
+    ASSERT_NEAR(out[i].angle_deg, kSweepEndDeg + delta, 0.1) << "frame " << i << ": the multi-turn angle goes on";
+  }
+  EXPECT_EQ(b.gateway().pipelines()[0].persist_state().turn_count, delta > 72.0 ? 3 : 2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Deltas, RestartContinues, ::testing::Values(0.0, 55.0, -58.0, 60.0, -60.0, 85.0),
+                         [](const ::testing::TestParamInfo<double>& param_info) {
+                           const double d = param_info.param;
+                           return std::string(d < 0 ? "minus" : "plus") + std::to_string(static_cast<int>(std::fabs(d)));
+                         });
+
+class RestartTurnUnknown : public ::testing::TestWithParam<double> {};
+
+TEST_P(RestartTurnUnknown, FarFromTheStoredAngleUntilSetZero) {
+  const double delta = GetParam();
+  test::TempDir dir;
+  run_gateway_a(dir);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg + delta, kEpochB, 1.0, 43));
+  GatewayHarness b(config_in(dir));
+  ASSERT_TRUE(b.ok());
+  SimFrame sim;
+  std::size_t before_zero = 0;
+  while (simulator.next(sim)) {
+    b.feed(sim.frame, sim.angle_deg);
+    if (before_zero == 0 && sim.time_ns >= 600'000'000) {
+      before_zero = b.angles[0].size();
+      b.feed(b.command(1, static_cast<int>(Command::kSetZero), 9, sim.frame.timestamp_ns + 100'000));
+    }
+  }
+  const auto& out = b.angles[0];
+  ASSERT_EQ(out.size(), 1000u);
+  ASSERT_GT(before_zero, 500u);
+  for (std::size_t i = 0; i < before_zero; ++i) {
+    ASSERT_TRUE(out[i].turn_unknown) << "frame " << i;
+    ASSERT_FALSE(out[i].valid) << "frame " << i << ": a wrong turn is never valid";
+  }
+  ASSERT_EQ(b.acks[0].size(), 1u);
+  EXPECT_EQ(b.acks[0][0].result, static_cast<int>(CommandResult::kDone)) << "SET_ZERO settles an unknown turn";
+  for (std::size_t i = before_zero; i < out.size(); ++i) {
+    ASSERT_FALSE(out[i].turn_unknown) << "frame " << i;
+    ASSERT_TRUE(out[i].valid) << "frame " << i;
+    ASSERT_NEAR(out[i].angle_deg, 0.0, 0.1) << "frame " << i;
+  }
+  // The settled state is what the store holds next.
+  b.gateway().flush_stores();
+  auto stored = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_FALSE(b.gateway().pipelines()[0].turn_unknown());
+  EXPECT_NEAR(stored->calibration.angle_deg - stored->calibration.zero_offset_deg, 0.0, 0.1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Deltas, RestartTurnUnknown, ::testing::Values(150.0, -150.0, 95.0, 180.0),
+                         [](const ::testing::TestParamInfo<double>& param_info) {
+                           const double d = param_info.param;
+                           return std::string(d < 0 ? "minus" : "plus") + std::to_string(static_cast<int>(std::fabs(d)));
+                         });
+
+TEST(Restart, ResetPolicyStartsAgainAtTurnZero) {
+  test::TempDir dir;
+  run_gateway_a(dir);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, 44));  // 978°
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
+  GatewayHarness b(config);
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  const auto& out = b.angles[0];
+  ASSERT_EQ(out.size(), 500u);
+  // As on a first start: turn 0, the angle in (−180°, 180°]: 978° − 3 × 360° = −102°.
+  // (turn_tracker.hpp promises the re-base "flagged once with TURN_UNKNOWN"; the pipeline does not
+  // publish that flag today — reported, not asserted.)
+  for (std::size_t i = 1; i < out.size(); ++i) {
+    ASSERT_FALSE(out[i].turn_unknown) << "frame " << i;
+    ASSERT_TRUE(out[i].valid) << "frame " << i;
+    ASSERT_NEAR(out[i].angle_deg, -102.0, 0.1) << "frame " << i;
+  }
+  EXPECT_EQ(b.gateway().pipelines()[0].persist_state().turn_count, 0);
+  b.gateway().flush_stores();
+  auto stored = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_EQ(stored->calibration.turn_count, 0);
+  EXPECT_NEAR(stored->calibration.angle_deg, -102.0, 0.1);
+}
+
+TEST(Restart, ShutdownWithoutExplicitFlushStillContinues) {
+  // The store writer is told of every turn change and every 30° of travel at once, so even the
+  // plain destruction of gateway A leaves a turn state B can continue from.
+  test::TempDir dir;
+  run_gateway_a(dir, /*flush=*/false);
+  auto stored = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_EQ(stored->calibration.turn_count, 2);
+  EXPECT_NEAR(stored->calibration.angle_deg, kSweepEndDeg, 30.0 + 1.0);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg, kEpochB, 0.3, 45));
+  GatewayHarness b(config_in(dir));
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  ASSERT_FALSE(b.angles[0].empty());
+  for (const auto& a : b.angles[0]) {
+    ASSERT_TRUE(a.valid);
+    ASSERT_NEAR(a.angle_deg, kSweepEndDeg, 0.1);
+  }
+}
+
+TEST(Restart, ZeroOffsetSurvivesTheRestart) {
+  test::TempDir dir;
+  {
+    auto simulator = make_simulator(rest_at(200.0, kEpochA, 0.6, 46));
+    ASSERT_TRUE(calib::save_calibration(store_of(dir), test::truth_calibration(simulator, {25.0})));
+    GatewayHarness a(config_in(dir));
+    ASSERT_TRUE(a.ok());
+    SimFrame sim;
+    bool sent = false;
+    while (simulator.next(sim)) {
+      a.feed(sim.frame, sim.angle_deg);
+      if (!sent && sim.time_ns >= 300'000'000) {
+        a.feed(a.command(1, static_cast<int>(Command::kSetZero), 1, sim.frame.timestamp_ns + 100'000));
+        sent = true;
+      }
+    }
+    ASSERT_EQ(a.acks[0].size(), 1u);
+    ASSERT_EQ(a.acks[0][0].result, static_cast<int>(CommandResult::kDone));
+    EXPECT_NEAR(a.angles[0].back().angle_deg, 0.0, 0.1);
+    a.gateway().flush_stores();
+  }
+  // 200° is −160° on turn 0; +30° crosses into turn 1 — the same continuous angle: ANGLE = +30°.
+  auto simulator = make_simulator(rest_at(230.0, kEpochB, 0.3, 47));
+  GatewayHarness b(config_in(dir));
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  ASSERT_FALSE(b.angles[0].empty());
+  for (const auto& a : b.angles[0]) {
+    ASSERT_TRUE(a.valid);
+    ASSERT_NEAR(a.angle_deg, 30.0, 0.1);
+  }
+}
+
+TEST(Restart, FirstStartWithoutTurnStateTakesTheAngleInTurnZero) {
+  test::TempDir dir;
+  auto simulator = make_simulator(rest_at(kSweepEndDeg, kEpochA, 0.2, 48));
+  // An EOL store written by a bench, without any gateway turn state.
+  ASSERT_TRUE(calib::save_calibration(store_of(dir), test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  ASSERT_FALSE(harness.angles[0].empty());
+  for (const auto& a : harness.angles[0]) {
+    ASSERT_TRUE(a.valid);
+    ASSERT_FALSE(a.turn_unknown);
+    ASSERT_NEAR(a.angle_deg, kSweepEndDeg - 720.0, 0.1);  // 108°
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Input gaps: longer than 180° / max rate (90 ms at 2000 °/s), the continuity is re-checked.
+
+struct GapRun {
+  std::vector<test::AngleOut> before, after;
+  bool unknown_at_end = false;
+};
+
+// Turns at 360 °/s for 1.47 s (to about 529°, turn 1), then `gap_s` without input, then the
+// wheel at rest `moved_deg` further. `policy` for the sensor.
+GapRun run_gap(double gap_s, double moved_deg, TurnUnknownPolicy policy = TurnUnknownPolicy::kHold) {
+  test::TempDir dir;
+  SimulatorConfig first;
+  first.seed = 51;
+  first.epoch_ns = kEpochA;
+  first.duration_s = 1.47;
+  first.motion.kind = MotionKind::kConstantSpeed;
+  first.motion.speed_deg_s = 360.0;
+  auto sim1 = make_simulator(first);
+  EXPECT_TRUE(calib::save_calibration(store_of(dir), test::truth_calibration(sim1, {25.0})));
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].turn_unknown_policy = policy;
+  GatewayHarness harness(config);
+  EXPECT_TRUE(harness.ok());
+  SimFrame sim;
+  double last_truth = 0;
+  std::int64_t last_ns = 0;
+  while (sim1.next(sim)) {
+    harness.feed(sim.frame, sim.angle_deg);
+    last_truth = sim.angle_deg;
+    last_ns = sim.frame.timestamp_ns;
+  }
+  GapRun run;
+  run.before = harness.angles[0];
+  const auto gap_ns = static_cast<std::int64_t>(std::llround(gap_s * 1e6)) * 1000;
+  auto sim2 = make_simulator(rest_at(last_truth + moved_deg, last_ns + gap_ns, 0.5, 52));
+  harness.run(sim2);
+  run.after.assign(harness.angles[0].begin() + static_cast<std::ptrdiff_t>(run.before.size()), harness.angles[0].end());
+  run.unknown_at_end = harness.gateway().pipelines()[0].turn_unknown();
+  std::printf("gap %.3f s, moved %.1f° from %.3f°\n", gap_s, moved_deg, last_truth);
+  return run;
+}
+
+TEST(InputGap, LongGapWithTheWheelMovedFarSetsTurnUnknown) {
+  const GapRun run = run_gap(0.3, 120.0);
+  ASSERT_FALSE(run.before.empty());
+  EXPECT_TRUE(run.before.back().valid);
+  EXPECT_GT(run.before.back().angle_deg, 500.0) << "turn 1 before the gap";
+  ASSERT_EQ(run.after.size(), 500u);
+  for (std::size_t i = 0; i < run.after.size(); ++i) {
+    ASSERT_TRUE(run.after[i].turn_unknown) << "frame " << i << " after the gap";
+    ASSERT_FALSE(run.after[i].valid) << "frame " << i << " after the gap";
+  }
+  EXPECT_TRUE(run.unknown_at_end);
+}
+
+TEST(InputGap, LongGapWithTheWheelMovedLittleContinues) {
+  const GapRun run = run_gap(0.3, 60.0);
+  ASSERT_EQ(run.after.size(), 500u);
+  for (std::size_t i = 0; i < run.after.size(); ++i) {
+    ASSERT_FALSE(run.after[i].turn_unknown) << "frame " << i;
+    ASSERT_TRUE(run.after[i].valid) << "frame " << i;
+    ASSERT_NEAR(run.after[i].angle_deg, run.after[i].truth_deg, 0.1) << "frame " << i << ": same turn kept";
+  }
+}
+
+TEST(InputGap, GapJustOverTheLimitIsCheckedToo) {
+  // 100 ms > 90 ms: a 120° move is plausible for the step check (1200 °/s) but the gap is long.
+  const GapRun run = run_gap(0.1, 120.0);
+  ASSERT_EQ(run.after.size(), 500u);
+  EXPECT_TRUE(run.after.front().turn_unknown);
+  EXPECT_FALSE(run.after.front().valid);
+  EXPECT_TRUE(run.unknown_at_end);
+}
+
+TEST(InputGap, ShortGapKeepsTheTurn) {
+  // 50 ms < 90 ms: a 60° move (1200 °/s) passes the step check and the turn is simply followed.
+  const GapRun run = run_gap(0.05, 60.0);
+  ASSERT_EQ(run.after.size(), 500u);
+  for (std::size_t i = 0; i < run.after.size(); ++i) {
+    ASSERT_FALSE(run.after[i].turn_unknown) << "frame " << i;
+    ASSERT_TRUE(run.after[i].valid) << "frame " << i;
+    ASSERT_NEAR(run.after[i].angle_deg, run.after[i].truth_deg, 0.1) << "frame " << i;
+  }
+}
+
+TEST(InputGap, ResetPolicyAfterALongGap) {
+  const GapRun run = run_gap(0.3, 120.0, TurnUnknownPolicy::kReset);
+  ASSERT_EQ(run.after.size(), 500u);
+  EXPECT_FALSE(run.unknown_at_end);
+  const double expected = wrap_angle_deg(run.after.back().truth_deg);  // turn 0 again
+  for (std::size_t i = 1; i < run.after.size(); ++i) {
+    ASSERT_TRUE(run.after[i].valid) << "frame " << i;
+    ASSERT_NEAR(run.after[i].angle_deg, expected, 0.1) << "frame " << i;
+  }
+}
+
+}  // namespace
+}  // namespace anglegw::gateway

@@ -1,0 +1,637 @@
+// The gateway end to end on vcan: `anglegw simulate --iface vcan0` → `anglegw run --iface-in vcan0
+// --iface-out vcan1` → `candump -L vcan1` → decoded with our codec against the simulator's --truth.
+// Also: live output equals the replay of the recorded input, E2E of every output frame checked by an
+// independent CRC, simulator faults counted in --stats and flagged, commands over vcan, interface
+// down/up, SIGHUP and SIGTERM. Runs natively or inside User-Mode Linux (≤ 200 frames/s); without
+// vcan it fails (VcanTest), never skips.
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "anglegw/calib/store.hpp"
+#include "anglegw/gateway/gateway.hpp"
+#include "anglegw/gateway/pipeline.hpp"
+#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/e2e.hpp"
+#include "gateway_harness.hpp"
+#include "test_paths.hpp"
+#include "vcan_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using anglegw::protocol::Frame;
+using anglegw::protocol::LogRecord;
+using anglegw::protocol::MessageSlot;
+using anglegw::protocol::Role;
+using anglegw::test::read_text;
+using anglegw::test::shell;
+
+constexpr std::uint32_t kSensorRaw = 0xA0, kAngleOut = 0xB0, kGwStatus = 0x300, kCalibParams = 0x310,
+                        kCalibAck = 0x6C8;
+
+// A child process with its pid (for SIGHUP and liveness); SIGTERM and reaped when destroyed.
+class Process {
+ public:
+  Process(std::vector<std::string> argv, const fs::path& out, const fs::path& err) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int out_fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int err_fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(out_fd, 1);
+      ::dup2(err_fd, 2);
+      std::vector<char*> args;
+      for (auto& a : argv) args.push_back(a.data());
+      args.push_back(nullptr);
+      ::execvp(args[0], args.data());
+      ::_exit(127);
+    }
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+  ~Process() {
+    if (running()) {
+      ::kill(pid_, SIGKILL);
+      wait(5000);
+    }
+  }
+  [[nodiscard]] bool running() {
+    if (pid_ <= 0 || done_) return false;
+    int status = 0;
+    const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+    if (r == pid_) {
+      done_ = true;
+      code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    return !done_;
+  }
+  void signal(int number) {
+    if (running()) ::kill(pid_, number);
+  }
+  // Exit code (128 + signal when killed); -1 on timeout (then killed).
+  int wait(int timeout_ms = 20000) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (running()) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        ::kill(pid_, SIGKILL);
+        int status = 0;
+        ::waitpid(pid_, &status, 0);
+        done_ = true;
+        return code_ = -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return code_;
+  }
+  int stop(int number = SIGTERM, int timeout_ms = 20000) {
+    signal(number);
+    return wait(timeout_ms);
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool done_ = false;
+  int code_ = -1;
+};
+
+std::vector<LogRecord> read_log(const fs::path& path) {
+  std::vector<LogRecord> records;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '(') continue;
+    auto r = anglegw::protocol::parse_candump_line(line);
+    EXPECT_TRUE(r.has_value()) << "unparsable candump line: " << line;
+    if (r) records.push_back(*r);
+  }
+  return records;
+}
+
+std::vector<LogRecord> with_id(const std::vector<LogRecord>& records, std::uint32_t id) {
+  std::vector<LogRecord> selected;
+  for (const auto& r : records)
+    if (r.frame.id == id && !r.frame.extended) selected.push_back(r);
+  return selected;
+}
+
+struct TruthRow {
+  double angle_deg = 0;
+  std::string fault;
+};
+
+std::vector<TruthRow> read_truth(const fs::path& path) {
+  std::vector<TruthRow> rows;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream s(line);
+    while (std::getline(s, cell, ',')) cells.push_back(cell);
+    if (cells.size() < 2) continue;
+    rows.push_back({std::stod(cells[1]), cells.size() >= 8 ? cells[7] : std::string()});
+  }
+  return rows;
+}
+
+// The last JSON line of a --stats output.
+nlohmann::json last_stats(const fs::path& path) {
+  std::istringstream text(read_text(path));
+  std::string line, last;
+  while (std::getline(text, line))
+    if (!line.empty() && line[0] == '{') last = line;
+  auto j = nlohmann::json::parse(last, nullptr, false);
+  EXPECT_FALSE(j.is_discarded()) << "no --stats line in " << path;
+  return j;
+}
+
+// The shipped DBC's roles, for decoding outputs and sealing commands like a tester.
+struct Codec {
+  std::unique_ptr<anglegw::gateway::LoadedDbc> dbc;
+  std::unique_ptr<anglegw::protocol::ResolvedRoles> roles;
+  Codec() {
+    auto loaded = anglegw::gateway::load_dbc("", false);
+    EXPECT_TRUE(loaded);
+    dbc = std::move(loaded.value());
+    auto resolved = anglegw::protocol::ResolvedRoles::resolve(
+        anglegw::protocol::default_role_map(1),
+        std::vector<anglegw::protocol::DbcSource>{{"anglegw.dbc", &dbc->database, &dbc->codec}});
+    EXPECT_TRUE(resolved);
+    roles = std::make_unique<anglegw::protocol::ResolvedRoles>(std::move(resolved.value()));
+  }
+  [[nodiscard]] anglegw::test::AngleOut decode(const Frame& frame) const {
+    anglegw::test::AngleOut a;
+    a.timestamp_ns = frame.timestamp_ns;
+    a.angle_deg = roles->read(Role::kAngle, frame.payload()).value_or(NAN);
+    auto flag = [&](Role role) { return roles->read(role, frame.payload()).value_or(0) != 0; };
+    a.valid = flag(Role::kAngleValid);
+    a.calibrated = flag(Role::kCalibrated);
+    a.online_active = flag(Role::kOnlineActive);
+    a.signal_fault = flag(Role::kSignalFault);
+    a.input_error = flag(Role::kInputError);
+    a.turn_unknown = flag(Role::kTurnUnknown);
+    return a;
+  }
+  [[nodiscard]] std::uint8_t data_id(MessageSlot slot) const { return roles->message(slot)->e2e.data_id; }
+};
+
+// Independent E2E check of every gateway frame: CRC-8H2F (the harness's bitwise reference) with the
+// message's DataID, and the alive counter +1 per frame of each message.
+void expect_e2e(const std::vector<LogRecord>& records, const Codec& codec) {
+  const std::map<std::uint32_t, MessageSlot> slots{{kAngleOut, MessageSlot::kAngleOut},
+                                                   {kGwStatus, MessageSlot::kGwStatus},
+                                                   {kCalibParams, MessageSlot::kCalibParams},
+                                                   {kCalibAck, MessageSlot::kCalibAck}};
+  std::map<std::uint32_t, int> last_counter;
+  std::size_t checked = 0;
+  for (const auto& r : records) {
+    const auto slot = slots.find(r.frame.id);
+    if (slot == slots.end()) continue;
+    const std::uint8_t expected = anglegw::test::reference_crc8h2f(r.frame.data.data() + 1, r.frame.length - 1u,
+                                                                   codec.data_id(slot->second));
+    ASSERT_EQ(r.frame.data[0], expected) << "CRC of 0x" << std::hex << r.frame.id;
+    const int counter = r.frame.data[1] & 0x0F;
+    auto it = last_counter.find(r.frame.id);
+    if (it != last_counter.end()) {
+      ASSERT_EQ(counter, (it->second + 1) % 16) << "counter of 0x" << std::hex << r.frame.id;
+    }
+    last_counter[r.frame.id] = counter;
+    ++checked;
+  }
+  EXPECT_GT(checked, 0u);
+  EXPECT_TRUE(last_counter.count(kGwStatus) && last_counter.count(kCalibParams)) << "cyclic frames were sent";
+}
+
+// `candump -L IFACE` with stdout to a file, stopped with SIGINT (it then flushes and exits 0).
+class Candump {
+ public:
+  Candump(const std::string& iface, const fs::path& out)
+      : process_({"candump", "-L", iface}, out, out.string() + ".err") {}
+  int stop() { return process_.stop(SIGINT, 5000); }
+  bool running() { return process_.running(); }
+
+ private:
+  Process process_;
+};
+
+class GatewayVcan : public anglegw::test::VcanTest {
+ protected:
+  void SetUp() override {
+    VcanTest::SetUp();
+    if (HasFatalFailure()) return;
+    ASSERT_EQ(shell("command -v candump > /dev/null"), 0) << "candump (can-utils) not found";
+    dir_ = anglegw::test::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+  }
+  void TearDown() override {
+    VcanTest::TearDown();
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+
+  // Starts `anglegw run --iface-in vcan0 --iface-out vcan1 --calib STORE --stats 0.5 ...` and waits
+  // until its event loop runs.
+  std::unique_ptr<Process> start_gateway(const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> argv{cli(), "run", "--iface-in", "vcan0", "--iface-out", "vcan1", "--calib",
+                                  store().string(), "--stats", "0.5"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto gateway = std::make_unique<Process>(argv, dir_ / "gateway.out", dir_ / "gateway.err");
+    const bool up = anglegw::test::wait_until(
+        [&] { return read_text(dir_ / "gateway.err").find("running:") != std::string::npos || !gateway->running(); },
+        std::chrono::milliseconds(15000));
+    EXPECT_TRUE(up && gateway->running()) << "the gateway did not start:\n" << read_text(dir_ / "gateway.err");
+    return gateway;
+  }
+  // `anglegw simulate --iface vcan0 --rate 200 --truth truth.csv ARGS` in real time.
+  int simulate(const std::string& args) {
+    const std::string command = cli() + " simulate --iface vcan0 --rate 200 --truth " + (dir_ / "truth.csv").string() +
+                                " " + args + " > " + (dir_ / "simulate.out").string() + " 2>&1";
+    std::printf("%s\n", command.c_str());
+    return shell(command);
+  }
+  static std::string cli() { return anglegw::test::cli_path().string(); }
+  [[nodiscard]] fs::path store() const { return dir_ / "calib.json"; }
+  static void settle() { std::this_thread::sleep_for(std::chrono::milliseconds(1500)); }  // candump binds (UML)
+
+  fs::path dir_;
+};
+
+// A simulator configuration the CLI and the test agree on (written as TOML for --config).
+anglegw::gateway::SimulatorConfig parse_sim(const std::string& toml) {
+  auto parsed = anglegw::gateway::parse_simulator_config(toml);
+  EXPECT_TRUE(parsed) << (parsed ? "" : parsed.error());
+  return parsed.value();
+}
+
+void write_file(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+}
+
+struct LiveRun {
+  std::vector<LogRecord> inputs, outputs;  // candump of vcan0 and vcan1
+  std::vector<anglegw::test::AngleOut> angles;
+  std::vector<TruthRow> truth;
+  int gateway_exit = -1;
+};
+
+TEST_F(GatewayVcan, CalibratedSensorFollowsTheTruthAndReplayEqualsLive) {
+  const std::string toml =
+      "[simulator]\nseed = 71\nrate_hz = 200.0\nduration_s = 4.0\n[motion]\nprofile = \"constant\"\nspeed_deg_s = 90.0\n";
+  write_file(dir_ / "sim.toml", toml);
+  auto simulator = anglegw::test::make_simulator(parse_sim(toml));
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+  fs::copy_file(store(), dir_ / "calib-before.json");
+  Codec codec;
+  LiveRun run;
+  {
+    Candump out("vcan1", dir_ / "vcan1.log");
+    Candump in("vcan0", dir_ / "vcan0.log");
+    settle();
+    auto gateway = start_gateway();
+    ASSERT_EQ(simulate("--config " + (dir_ / "sim.toml").string()), 0) << read_text(dir_ / "simulate.out");
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    EXPECT_EQ(out.stop(), 0);
+    EXPECT_EQ(in.stop(), 0);
+    run.gateway_exit = gateway->stop(SIGTERM);
+  }
+  EXPECT_EQ(run.gateway_exit, 0) << "SIGTERM: graceful exit\n" << read_text(dir_ / "gateway.err");
+  run.inputs = read_log(dir_ / "vcan0.log");
+  run.outputs = read_log(dir_ / "vcan1.log");
+  run.truth = read_truth(dir_ / "truth.csv");
+  const auto raw = with_id(run.inputs, kSensorRaw);
+  const auto angle_frames = with_id(run.outputs, kAngleOut);
+  ASSERT_EQ(run.truth.size(), 800u);
+  ASSERT_EQ(raw.size(), run.truth.size());
+  ASSERT_EQ(angle_frames.size(), raw.size()) << "one ANGLE_OUT per SENSOR_RAW, none lost";
+  for (const auto& f : angle_frames) run.angles.push_back(codec.decode(f.frame));
+  for (std::size_t i = 0; i < run.angles.size(); ++i) run.angles[i].truth_deg = run.truth[i].angle_deg;
+  const auto stats = anglegw::test::error_stats(run.angles, 0, run.angles.size());
+  std::printf("calibrated: rms %.4f°, peak %.4f° over %zu frames\n", stats.rms, stats.peak, stats.count);
+  EXPECT_EQ(stats.count, run.angles.size()) << "every output valid";
+  EXPECT_LT(stats.rms, 0.03);
+  EXPECT_LT(stats.peak, 0.12);
+  for (const auto& a : run.angles) EXPECT_TRUE(a.calibrated);
+  expect_e2e(run.outputs, codec);
+
+  // --stats counted what happened; SIGTERM flushed the very last angle to the store.
+  const auto j = last_stats(dir_ / "gateway.out");
+  EXPECT_EQ(j["sensors"][0]["received"].get<std::size_t>(), raw.size());
+  EXPECT_EQ(j["sensors"][0]["sent"].get<std::size_t>(), raw.size());
+  auto stored = anglegw::calib::load_calibration(store());
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_TRUE(stored->calibration.has_turn_state);
+  EXPECT_NEAR(stored->calibration.angle_deg, run.angles.back().angle_deg, 0.002) << "store flushed at SIGTERM";
+
+  // The recorded input replayed offline (from the store as it was) gives the same payloads.
+  const std::string replay = cli() + " run --replay " + (dir_ / "vcan0.log").string() + " --output " +
+                             (dir_ / "replay.log").string() + " --iface-out vcan1 --calib " +
+                             (dir_ / "calib-before.json").string() + " 2> " + (dir_ / "replay.err").string();
+  ASSERT_EQ(shell(replay), 0) << read_text(dir_ / "replay.err");
+  const auto replayed = with_id(read_log(dir_ / "replay.log"), kAngleOut);
+  ASSERT_EQ(replayed.size(), angle_frames.size());
+  for (std::size_t i = 0; i < replayed.size(); ++i) {
+    ASSERT_TRUE(std::equal(replayed[i].frame.data.begin(), replayed[i].frame.data.begin() + 8,
+                           angle_frames[i].frame.data.begin()))
+        << "ANGLE_OUT " << i << ": live and replay payloads differ";
+    EXPECT_EQ(replayed[i].frame.timestamp_ns, raw[i].frame.timestamp_ns);
+  }
+}
+
+TEST_F(GatewayVcan, UncalibratedSensorAdaptsOnline) {
+  Codec codec;
+  std::vector<LogRecord> outputs;
+  {
+    Candump out("vcan1", dir_ / "vcan1.log");
+    settle();
+    auto gateway = start_gateway();  // no store: uncalibrated, online adaptation (RLS)
+    ASSERT_EQ(simulate("--seed 72 --duration 7 --motion constant --speed 180 --offset-x 400 --offset-y -300 "
+                       "--amplitude-y 9200 --phase-y 3"),
+              0)
+        << read_text(dir_ / "simulate.out");
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    EXPECT_EQ(out.stop(), 0);
+    EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+  }
+  const auto truth = read_truth(dir_ / "truth.csv");
+  const auto frames = with_id(read_log(dir_ / "vcan1.log"), kAngleOut);
+  ASSERT_EQ(truth.size(), 1400u);
+  ASSERT_EQ(frames.size(), truth.size());
+  std::vector<anglegw::test::AngleOut> angles;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    angles.push_back(codec.decode(frames[i].frame));
+    angles.back().truth_deg = truth[i].angle_deg;
+  }
+  EXPECT_TRUE(angles.front().valid) << "uncalibrated still publishes";
+  EXPECT_FALSE(angles.front().calibrated);
+  EXPECT_TRUE(angles.back().calibrated);
+  EXPECT_TRUE(angles.back().online_active);
+  const auto before = anglegw::test::error_stats(angles, 0, 200, true);
+  const auto after = anglegw::test::error_stats(angles, 1000, angles.size(), true);  // after 2.5 turns
+  std::printf("online: before peak %.3f°, after rms %.4f° peak %.4f°\n", before.peak, after.rms, after.peak);
+  EXPECT_GT(before.peak, 1.0);
+  EXPECT_GT(after.count, 350u);
+  EXPECT_LT(after.rms, 0.05);
+  EXPECT_LT(after.peak, 0.2);
+}
+
+TEST_F(GatewayVcan, TemperatureRampWithATwoPointTable) {
+  const std::string toml =
+      "[simulator]\nseed = 73\nrate_hz = 200.0\nduration_s = 4.0\n[motion]\nprofile = \"constant\"\n"
+      "speed_deg_s = 90.0\n[temperature]\nprofile = \"ramp\"\nramp_from_c = -20.0\nramp_to_c = 85.0\n"
+      "ramp_duration_s = 4.0\n[drift]\noffset_x_per_c = 2.0\namplitude_y_rel_per_c = -0.0008\n";
+  write_file(dir_ / "sim.toml", toml);
+  auto simulator = anglegw::test::make_simulator(parse_sim(toml));
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {-20.0, 85.0})));
+  Codec codec;
+  {
+    Candump out("vcan1", dir_ / "vcan1.log");
+    settle();
+    auto gateway = start_gateway({"--online", "off"});
+    ASSERT_EQ(simulate("--config " + (dir_ / "sim.toml").string()), 0) << read_text(dir_ / "simulate.out");
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    EXPECT_EQ(out.stop(), 0);
+    EXPECT_EQ(gateway->stop(SIGTERM), 0);
+  }
+  const auto truth = read_truth(dir_ / "truth.csv");
+  const auto frames = with_id(read_log(dir_ / "vcan1.log"), kAngleOut);
+  ASSERT_EQ(truth.size(), 800u);
+  ASSERT_EQ(frames.size(), truth.size());
+  std::vector<anglegw::test::AngleOut> angles;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    angles.push_back(codec.decode(frames[i].frame));
+    angles.back().truth_deg = truth[i].angle_deg;
+  }
+  const auto stats = anglegw::test::error_stats(angles, 0, angles.size());
+  std::printf("ramp: rms %.4f°, peak %.4f°\n", stats.rms, stats.peak);
+  EXPECT_EQ(stats.count, angles.size());
+  EXPECT_LT(stats.rms, 0.03);
+  EXPECT_LT(stats.peak, 0.12);
+}
+
+TEST_F(GatewayVcan, SimulatorFaultsAreCountedAndFlagged) {
+  auto simulator = anglegw::test::make_simulator(anglegw::gateway::SimulatorConfig{});
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+  Codec codec;
+  {
+    Candump out("vcan1", dir_ / "vcan1.log");
+    settle();
+    auto gateway = start_gateway();
+    ASSERT_EQ(simulate("--seed 74 --duration 4 --motion constant --speed 60 --fault bad_crc@0.5:2 --fault repeated@1.0 "
+                       "--fault dropped@1.5:2 --fault counter_gap@2.0:2 --fault saturated@2.3:3 "
+                       "--fault magnet_loss@2.6:3 --fault stuck@3.0:150"),
+              0)
+        << read_text(dir_ / "simulate.out");
+    std::this_thread::sleep_for(std::chrono::milliseconds(1200));  // one more --stats line
+    EXPECT_EQ(out.stop(), 0);
+    EXPECT_EQ(gateway->stop(SIGTERM), 0);
+  }
+  const auto truth = read_truth(dir_ / "truth.csv");
+  const auto frames = with_id(read_log(dir_ / "vcan1.log"), kAngleOut);
+  ASSERT_EQ(frames.size(), truth.size()) << "faulty frames yield an ANGLE_OUT too";
+  std::map<std::string, std::size_t> faulty, invalid;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if (truth[i].fault.empty()) continue;
+    ++faulty[truth[i].fault];
+    if (!codec.decode(frames[i].frame).valid) ++invalid[truth[i].fault];
+  }
+  for (const char* kind : {"bad_crc", "repeated", "saturated", "magnet_loss"}) {
+    EXPECT_GT(faulty[kind], 0u) << kind;
+    EXPECT_EQ(invalid[kind], faulty[kind]) << kind << ": every faulty frame has ANGLE_VALID = 0";
+  }
+  EXPECT_GE(invalid["stuck"], 45u) << "stuck x/y flagged after 100 frames";
+  const auto j = last_stats(dir_ / "gateway.out")["sensors"][0];
+  std::printf("%s\n", j.dump().c_str());
+  EXPECT_EQ(j["received"].get<std::size_t>(), truth.size());
+  EXPECT_EQ(j["rejected_crc"].get<int>(), 2);
+  EXPECT_EQ(j["rejected_repeated"].get<int>(), 1);
+  EXPECT_EQ(j["lost"].get<int>(), 2 + 2) << "2 dropped + 2 counter values skipped";
+  EXPECT_EQ(j["status_faults"].get<int>(), 3 + 3) << "saturated + magnet loss";
+  EXPECT_GE(j["stuck_faults"].get<int>(), 45);
+  EXPECT_LE(j["stuck_faults"].get<int>(), 52);
+}
+
+// Sends sensor frames from an in-process simulator at 200 Hz on vcan0 while `during(t_s)` runs each
+// loop; collects what the gateway sends on vcan1.
+struct Traffic {
+  std::size_t sent = 0;
+  std::vector<Frame> received;
+};
+
+template <typename During>
+Traffic drive(double duration_s, double start_deg, During during) {
+  anglegw::gateway::SimulatorConfig config;
+  config.seed = 75;
+  config.rate_hz = 200.0;
+  config.duration_s = duration_s;
+  config.motion.kind = anglegw::gateway::MotionKind::kStandstill;
+  config.motion.start_deg = start_deg;
+  auto simulator = anglegw::test::make_simulator(config);
+  anglegw::protocol::TransportOptions tx_options;
+  tx_options.interface = "vcan0";
+  tx_options.receive_nothing = true;
+  tx_options.receive_error_frames = false;
+  anglegw::protocol::TransportOptions rx_options;
+  rx_options.interface = "vcan1";
+  rx_options.receive_error_frames = false;
+  auto tx = anglegw::protocol::Transport::open(tx_options);
+  auto rx = anglegw::protocol::Transport::open(rx_options);
+  Traffic traffic;
+  EXPECT_TRUE(tx && rx);
+  if (!tx || !rx) return traffic;
+  const auto start = std::chrono::steady_clock::now();
+  anglegw::gateway::SimFrame sim;
+  std::array<Frame, 64> batch{};
+  while (simulator.next(sim)) {
+    std::this_thread::sleep_until(start + std::chrono::nanoseconds(sim.time_ns));
+    auto sent = tx->send(sim.frame);
+    if (sent) traffic.sent += sent.value();
+    for (;;) {
+      auto got = rx->receive_batch(batch);
+      if (!got || got.value() == 0) break;
+      traffic.received.insert(traffic.received.end(), batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(*got));
+    }
+    during(static_cast<double>(sim.time_ns) * 1e-9, *tx);
+  }
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(800);
+  while (std::chrono::steady_clock::now() < end) {
+    auto got = rx->receive_wait(batch, 100);
+    if (got && got.value() > 0)
+      traffic.received.insert(traffic.received.end(), batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(*got));
+  }
+  return traffic;
+}
+
+std::size_t count_id(const std::vector<Frame>& frames, std::uint32_t id) {
+  std::size_t n = 0;
+  for (const auto& f : frames) n += f.id == id ? 1 : 0;
+  return n;
+}
+
+TEST_F(GatewayVcan, CommandsOverVcanAreAcknowledgedAndEffective) {
+  auto simulator = anglegw::test::make_simulator(anglegw::gateway::SimulatorConfig{});
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+  Codec codec;
+  auto gateway = start_gateway();
+  anglegw::protocol::E2eSealer sealer(codec.roles->message(MessageSlot::kCalibCmd)->e2e);
+  auto command = [&](int value, int sequence, bool corrupt) {
+    Frame frame;
+    codec.roles->prepare(MessageSlot::kCalibCmd, frame);
+    codec.roles->write(Role::kCommand, static_cast<double>(value), frame.payload());
+    codec.roles->write(Role::kCommandSequence, static_cast<double>(sequence), frame.payload());
+    sealer.seal(frame.payload());
+    if (corrupt) frame.data[0] ^= 0x5A;
+    return frame;
+  };
+  // At rest at 50°: SET_ZERO (done), a corrupted one (refused E2E), SAVE (done), RESET_ONLINE (done).
+  const std::vector<std::pair<double, Frame>> script{{1.0, command(1, 5, false)},
+                                                     {1.3, command(1, 6, true)},
+                                                     {1.6, command(4, 7, false)},
+                                                     {1.9, command(3, 8, false)}};
+  std::size_t next = 0;
+  const Traffic traffic = drive(2.5, 50.0, [&](double t_s, anglegw::protocol::Transport& tx) {
+    if (next < script.size() && t_s >= script[next].first) {
+      EXPECT_TRUE(tx.send(script[next].second));
+      ++next;
+    }
+  });
+  EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+  std::vector<std::array<int, 3>> acks;
+  for (const auto& f : traffic.received) {
+    if (f.id != kCalibAck) continue;
+    acks.push_back({static_cast<int>(codec.roles->read(Role::kAckCommand, f.payload()).value_or(-1)),
+                    static_cast<int>(codec.roles->read(Role::kAckSequence, f.payload()).value_or(-1)),
+                    static_cast<int>(codec.roles->read(Role::kAckResult, f.payload()).value_or(-1))});
+  }
+  ASSERT_EQ(acks.size(), 4u);
+  EXPECT_EQ(acks[0], (std::array<int, 3>{1, 5, 0}));
+  EXPECT_EQ(acks[1], (std::array<int, 3>{1, 6, 8})) << "REFUSED_E2E";
+  EXPECT_EQ(acks[2], (std::array<int, 3>{4, 7, 0}));
+  EXPECT_EQ(acks[3], (std::array<int, 3>{3, 8, 0}));
+  // After SET_ZERO the angle reads 0; the store holds the zero.
+  const Frame* last_angle = nullptr;
+  for (const auto& f : traffic.received)
+    if (f.id == kAngleOut) last_angle = &f;
+  ASSERT_NE(last_angle, nullptr);
+  EXPECT_NEAR(codec.decode(*last_angle).angle_deg, 0.0, 0.1);
+  auto stored = anglegw::calib::load_calibration(store());
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_NEAR(stored->calibration.zero_offset_deg, 50.0, 0.1);
+}
+
+TEST_F(GatewayVcan, InterfaceDownAndUpTheGatewayResumes) {
+  auto gateway = start_gateway();
+  std::size_t sent_after_up = 0;
+  std::int64_t up_ns = 0;
+  int phase = 0;
+  const Traffic traffic = drive(3.0, 20.0, [&](double t_s, anglegw::protocol::Transport&) {
+    if (phase == 0 && t_s >= 0.8) {
+      EXPECT_EQ(shell("ip link set vcan0 down"), 0);
+      phase = 1;
+    } else if (phase == 1 && t_s >= 1.4) {
+      EXPECT_EQ(shell("ip link set vcan0 up"), 0);
+      up_ns = anglegw::test::realtime_ns();
+      phase = 2;
+    } else if (phase == 2) {
+      ++sent_after_up;
+    }
+  });
+  ASSERT_EQ(phase, 2);
+  std::size_t after_up = 0;
+  for (const auto& f : traffic.received)
+    if (f.id == kAngleOut && f.timestamp_ns > up_ns) ++after_up;
+  std::printf("sent %zu frames, %zu after up; %zu ANGLE_OUT after up\n", traffic.sent, sent_after_up, after_up);
+  EXPECT_TRUE(gateway->running()) << "the gateway survived the interface going down";
+  EXPECT_GT(sent_after_up, 200u);
+  EXPECT_GE(after_up + 5, sent_after_up) << "frames after up are processed";
+  EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+  const std::string log = read_text(dir_ / "gateway.err");
+  EXPECT_NE(log.find("vcan0"), std::string::npos) << log;
+}
+
+TEST_F(GatewayVcan, SighupReloadsWithoutLosingFrames) {
+  auto simulator = anglegw::test::make_simulator(anglegw::gateway::SimulatorConfig{});
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+  auto gateway = start_gateway();
+  bool hup = false;
+  const Traffic traffic = drive(2.5, -70.0, [&](double t_s, anglegw::protocol::Transport&) {
+    if (!hup && t_s >= 1.0) {
+      gateway->signal(SIGHUP);
+      hup = true;
+    }
+  });
+  EXPECT_TRUE(gateway->running()) << "SIGHUP does not stop the gateway";
+  const std::string log = read_text(dir_ / "gateway.err");
+  EXPECT_NE(log.find("SIGHUP"), std::string::npos) << log;
+  EXPECT_NE(log.find("reloaded"), std::string::npos) << log;
+  EXPECT_EQ(traffic.sent, 500u);
+  EXPECT_EQ(count_id(traffic.received, kAngleOut), traffic.sent) << "no frame lost across the reload";
+  Codec codec;
+  for (const auto& f : traffic.received) {
+    if (f.id != kAngleOut) continue;
+    const auto a = codec.decode(f);
+    EXPECT_TRUE(a.valid);
+    EXPECT_NEAR(a.angle_deg, -70.0, 0.1);
+  }
+  EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+}
+
+}  // namespace
