@@ -77,7 +77,7 @@ if build asan; then
     seeds=("$work/corpus")
     [ -d "fuzz/corpus/$name" ] && seeds+=("fuzz/corpus/$name")
     case "$name" in dbc_*) [ -d ../shared/dbc-corpus/cantools ] && seeds+=(../shared/dbc-corpus/cantools) ;; esac
-    ( "$fuzzer" -max_total_time="$fuzz_seconds" -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/" \
+    ( "$fuzzer" -max_total_time="$fuzz_seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/" \
         "${seeds[@]}" > "$work/log" 2>&1 && echo "fuzz $name: ok, $(grep -o 'stat::number_of_executed_units: [0-9]*' "$work/log" | awk '{print $2}') runs" \
       || { echo "fuzz $name: FAILED"; tail -n 40 "$work/log"; exit 1; } ) &
     fuzz_pids+=($!)
