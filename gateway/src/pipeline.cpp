@@ -182,8 +182,10 @@ void SensorPipeline::online_add(double x, double y, double temperature_c) noexce
 void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBuffer& out) noexcept {
   const std::int64_t now_ns = to_microsecond_grid(frame.timestamp_ns);
   ++counters_.received;
-  // The first frame after a timeout resynchronises the counter: accepted, counted and flagged.
-  const bool timed_out = last_accepted_rx_ns_ >= 0 && now_ns - last_accepted_rx_ns_ > input_timeout_ns();
+  // The first frame after a gap the counter cannot explain resynchronises it: accepted, counted
+  // and flagged.
+  const std::int64_t gap_limit_ns = counter_gap_limit_ns();
+  const bool timed_out = last_accepted_rx_ns_ >= 0 && gap_limit_ns > 0 && now_ns - last_accepted_rx_ns_ > gap_limit_ns;
   if (timed_out) input_checker_.reset();
   const protocol::E2eResult e2e = input_checker_.check(frame.payload(), now_ns);
   if (timed_out && e2e.accepted()) {
@@ -281,6 +283,9 @@ void SensorPipeline::advance_sender_clock(const protocol::E2eResult& e2e, std::i
   // Measure the cycle over about a second of frames (lost ones included): bursts and jitter average
   // out, and a sender faster or slower than its DBC's GenMsgCycleTime is followed. A pause longer
   // than that second restarts the measurement.
+  if (!period_measured_ && last_accepted_rx_ns_ >= 0) {
+    startup_interval_ns_ = std::max(startup_interval_ns_, now_ns - last_accepted_rx_ns_);
+  }
   if (last_accepted_rx_ns_ < 0 || now_ns - last_accepted_rx_ns_ > 1'000'000'000) {
     period_anchor_ns_ = now_ns;
     period_anchor_frames_ = 0;
@@ -328,6 +333,16 @@ void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept
 std::int64_t SensorPipeline::input_timeout_ns() const noexcept {
   const std::int64_t cycle = std::max(configured_period_ns_, input_period_ns_);
   return static_cast<std::int64_t>(config_.stale_timeout_cycles * static_cast<double>(cycle));
+}
+
+std::int64_t SensorPipeline::counter_gap_limit_ns() const noexcept {
+  // Up to max_delta missing frames are what the counter reports by itself; a longer silence may
+  // hide a wrap-around. Half a cycle of margin keeps jitter from turning a report into a resync.
+  // Until one interval has been seen the cycle is unknown (the DBC's may be wrong): the counter
+  // alone judges.
+  const std::int64_t cycle = period_measured_ ? input_period_ns_ : startup_interval_ns_;
+  if (cycle <= 0) return 0;
+  return static_cast<std::int64_t>((input_checker_.config().max_delta + 1.5) * static_cast<double>(cycle));
 }
 
 bool SensorPipeline::stale(std::int64_t now_ns) const noexcept {
@@ -578,6 +593,7 @@ void SensorPipeline::adopt_runtime_state(const SensorPipeline& previous) noexcep
   period_anchor_ns_ = previous.period_anchor_ns_;
   period_anchor_frames_ = previous.period_anchor_frames_;
   period_measured_ = previous.period_measured_;
+  startup_interval_ns_ = previous.startup_interval_ns_;
   last_single_deg_ = previous.last_single_deg_;
   last_angle_deg_ = previous.last_angle_deg_;
   last_rate_deg_s_ = previous.last_rate_deg_s_;

@@ -463,7 +463,8 @@ TEST_F(GatewayVcan, SimulatorFaultsAreCountedAndFlagged) {
   EXPECT_EQ(j["received"].get<std::size_t>(), truth.size());
   EXPECT_EQ(j["rejected_crc"].get<int>(), 2);
   EXPECT_EQ(j["rejected_repeated"].get<int>(), 1);
-  EXPECT_EQ(j["lost"].get<int>(), 2 + 2) << "2 dropped + 2 counter values skipped";
+  EXPECT_EQ(j["lost"].get<int>(), 2 + 2 + 2) << "2 behind the bad CRCs + 2 dropped + 2 counter values skipped";
+  EXPECT_EQ(j["resync"].get<int>(), 0) << "every gap is explained by the counter";
   EXPECT_EQ(j["status_faults"].get<int>(), 3 + 3) << "saturated + magnet loss";
   EXPECT_GE(j["stuck_faults"].get<int>(), 45);
   EXPECT_LE(j["stuck_faults"].get<int>(), 52);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "anglegw/calib/store.hpp"
 #include "gateway_harness.hpp"
@@ -245,6 +246,41 @@ TEST(Pipeline, CyclicModeGoesStaleWhenInputStops) {
   EXPECT_TRUE(harness.angles[0].back().input_stale);
   EXPECT_FALSE(harness.angles[0].back().valid);
   EXPECT_EQ(harness.gateway().pipelines()[0].counters().input_timeouts, 1u);
+}
+
+// A sensor at 200 Hz whose DBC says 1 ms, received with ±0.6 ms of jitter (seed 91): the counter,
+// not the DBC cycle, explains every gap. Lost frames are reported as lost, never as a resync, and
+// only a silence longer than max_delta cycles resynchronises.
+TEST(Pipeline, CounterExplainsGapsOfASenderSlowerThanItsDbcCycle) {
+  test::TempDir dir;
+  SimulatorConfig sim_config;
+  sim_config.seed = 91;
+  sim_config.rate_hz = 200.0;
+  sim_config.duration_s = 4.0;
+  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.faults.push_back({FaultKind::kBadCrc, 0.5, 2, 0.0, 1});
+  sim_config.faults.push_back({FaultKind::kDropped, 1.5, 2, 0.0, 1});
+  sim_config.faults.push_back({FaultKind::kCounterGap, 2.0, 2, 0.0, 1});
+  sim_config.faults.push_back({FaultKind::kDropped, 3.0, 31, 0.0, 1});  // 160 ms: the counter wraps to delta 0
+  auto simulator = make_simulator(sim_config);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  std::mt19937 jitter_rng(91);
+  std::uniform_int_distribution<std::int64_t> jitter_ns(-600'000, 600'000);
+  gateway::SimFrame sim;
+  while (simulator.next(sim)) {
+    sim.frame.timestamp_ns += jitter_ns(jitter_rng);
+    harness.feed(sim.frame, sim.angle_deg, sim.faulty);
+  }
+  const auto& counters = harness.gateway().pipelines()[0].counters();
+  EXPECT_EQ(counters.e2e.crc_error, 2u);
+  // 2 frames behind bad CRCs, 2 dropped, 2 counter values skipped: all within max_delta (3).
+  EXPECT_EQ(counters.e2e.lost_frames, 6u);
+  EXPECT_EQ(counters.e2e.resync, 1u) << "only the 160 ms silence, though its counter looks repeated";
+  EXPECT_EQ(counters.e2e.repeated, 0u);
+  EXPECT_EQ(counters.timeout_resyncs, 1u);
+  EXPECT_EQ(counters.used, 800u - 2u - 2u - 31u) << "every frame received with a good CRC is used";
 }
 
 TEST(Pipeline, AngleBeyondTheSignalRangeSaturatesInvalid) {

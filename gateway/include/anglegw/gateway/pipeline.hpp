@@ -153,6 +153,7 @@ class SensorPipeline {
   void advance_sender_clock(const protocol::E2eResult& e2e, std::int64_t now_ns) noexcept;
   [[nodiscard]] bool stale(std::int64_t now_ns) const noexcept;
   [[nodiscard]] std::int64_t input_timeout_ns() const noexcept;
+  [[nodiscard]] std::int64_t counter_gap_limit_ns() const noexcept;
 
   SensorConfig config_;
   const protocol::ResolvedRoles* roles_;
@@ -198,6 +199,7 @@ class SensorPipeline {
   std::int64_t period_anchor_ns_ = 0;
   std::int64_t period_anchor_frames_ = 0;
   bool period_measured_ = false;
+  std::int64_t startup_interval_ns_ = 0;  // longest interval before the cycle is measured
   double last_x_ = 0.0, last_y_ = 0.0;  // raw inputs of the previous frame (stuck detection)
   int unchanged_frames_ = 0;
 
