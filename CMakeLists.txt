@@ -36,6 +36,8 @@ if(PkgConfig_FOUND)
   pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
 endif()
 
+include(cmake/precompiled_headers.cmake)
+
 # Where the shipped DBC and the shared corpus live, for tests and embedded defaults.
 set(ANGLEGW_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(ANGLEGW_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared)

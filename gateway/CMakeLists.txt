@@ -14,6 +14,7 @@ target_compile_definitions(anglegw_gateway PUBLIC
   ANGLEGW_DEFAULT_DBC="${ANGLEGW_SOURCE_DIR}/dbc/anglegw.dbc")
 target_link_libraries(anglegw_gateway PUBLIC anglegw_protocol anglegw_calib anglegw_dbc
   tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
+anglegw_precompile(anglegw_gateway <nlohmann/json.hpp> <spdlog/spdlog.h>)
 if(SYSTEMD_FOUND)
   target_link_libraries(anglegw_gateway PUBLIC PkgConfig::SYSTEMD)
   target_compile_definitions(anglegw_gateway PUBLIC ANGLEGW_HAVE_SYSTEMD=1)
@@ -22,4 +23,5 @@ endif()
 file(GLOB ANGLEGW_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(anglegw ${ANGLEGW_CLI_SOURCES})
 target_link_libraries(anglegw PRIVATE anglegw_gateway CLI11::CLI11)
+anglegw_precompile(anglegw <CLI/CLI.hpp> <nlohmann/json.hpp> <spdlog/spdlog.h>)
 set_target_properties(anglegw PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The README's test command: every test of the project, as CI runs it.
 #   1. install missing Debian packages
-#   2. `ci` preset (gcc, -Werror): unit tests natively, vcan tests on vcan (native or User-Mode Linux)
+#   2. `ci` preset (gcc, -Werror): every target built, unit tests natively
 #   3. `asan` preset (clang ASan+UBSan): unit tests natively, each fuzzer for FUZZ_SECONDS
-#   4. `ubsan` preset (clang UBSan): vcan tests again (ASan cannot map its shadow memory inside UML)
+#   4. `ubsan` preset (clang UBSan): vcan tests on vcan (native, or inside User-Mode Linux, where
+#      ASan cannot map its shadow memory)
+# VCAN_PRESETS="ci ubsan" runs the vcan tests from the gcc build too.
 # Exits non-zero on any failure and prints the total time.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -22,6 +24,9 @@ bash vcan-scripts/install-deps.sh || { echo "test.sh: installing dependencies fa
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 export CCACHE_BASEDIR=$root  # relative paths in the cache key: clean clones elsewhere hit the cache too
+# The CI presets precompile headers; ccache may reuse them only with these relaxations.
+export CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+vcan_presets=${VCAN_PRESETS:-ubsan}
 
 build() {  # build PRESET [TARGETS...]
   local preset=$1; shift
@@ -54,12 +59,26 @@ run_ctest() {  # run_ctest NAME [prefix command...] -- CTEST ARGS
   [ "$rc" -eq 0 ] || failures+=("$name")
 }
 
+fuzz_failure_report() {  # the sanitizer's verdict first, then the input that caused it
+  grep -m 1 -E '^==[0-9]+==ERROR|^SUMMARY|ERROR: libFuzzer|out-of-memory|timeout after' "$1/log" || true
+  grep -E -A 30 '^==[0-9]+==ERROR' "$1/log" | head -n 30
+  local artifact
+  for artifact in "$1"/crash-* "$1"/leak-* "$1"/timeout-* "$1"/oom-* "$1"/slow-unit-*; do
+    [ -f "$artifact" ] || continue
+    echo "fuzz input $artifact ($(stat -c %s "$artifact") bytes), base64 (head):"
+    head -c 2048 "$artifact" | base64 -w 0; echo
+  done
+  echo "--- tail of the fuzzer log:"; tail -n 15 "$1/log"
+}
+
 step "build: ci preset (gcc, warnings as errors)"
 if build ci; then
   step "unit tests (ci, native)"
   run_ctest unit-ci -- --test-dir build/ci -L unit -j "$jobs"
-  step "vcan tests (ci, on vcan)"
-  run_ctest vcan-ci vcan-scripts/vcan-run.sh -- --test-dir build/ci -L vcan
+  if [[ " $vcan_presets " == *" ci "* ]]; then
+    step "vcan tests (ci, on vcan)"
+    run_ctest vcan-ci vcan-scripts/vcan-run.sh -- --test-dir build/ci -L vcan
+  fi
 else
   failures+=("build-ci")
 fi
@@ -79,7 +98,7 @@ if build asan; then
     case "$name" in dbc_*) [ -d ../shared/dbc-corpus/cantools ] && seeds+=(../shared/dbc-corpus/cantools) ;; esac
     ( "$fuzzer" -max_total_time="$fuzz_seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/" \
         "${seeds[@]}" > "$work/log" 2>&1 && echo "fuzz $name: ok, $(grep -o 'stat::number_of_executed_units: [0-9]*' "$work/log" | awk '{print $2}') runs" \
-      || { echo "fuzz $name: FAILED"; tail -n 40 "$work/log"; exit 1; } ) &
+      || { echo "fuzz $name: FAILED"; fuzz_failure_report "$work"; exit 1; } ) &
     fuzz_pids+=($!)
   done
   for pid in "${fuzz_pids[@]}"; do wait "$pid" || failures+=("fuzz"); done
@@ -88,12 +107,14 @@ else
   failures+=("build-asan")
 fi
 
-step "build: ubsan preset (clang, UBSan alone) for the vcan tests"
-if build ubsan vcan_tests anglegw; then
-  step "vcan tests (ubsan, on vcan)"
-  run_ctest vcan-ubsan vcan-scripts/vcan-run.sh -- --test-dir build/ubsan -L vcan
-else
-  failures+=("build-ubsan")
+if [[ " $vcan_presets " == *" ubsan "* ]]; then
+  step "build: ubsan preset (clang, UBSan alone) for the vcan tests"
+  if build ubsan vcan_tests anglegw; then
+    step "vcan tests (ubsan, on vcan)"
+    run_ctest vcan-ubsan vcan-scripts/vcan-run.sh -- --test-dir build/ubsan -L vcan
+  else
+    failures+=("build-ubsan")
+  fi
 fi
 
 elapsed=$(( $(date +%s) - start ))

@@ -13,6 +13,7 @@
 #include "anglegw/gateway/config.hpp"
 #include "anglegw/gateway/gateway.hpp"
 #include "anglegw/protocol/transport.hpp"
+#include "bench_log_input.hpp"
 #include "command_registry.hpp"
 
 namespace anglegw::cli {
@@ -20,13 +21,13 @@ namespace {
 
 struct CalibrateFlags {
   std::string method = "nllsq";
-  std::string log, iface, dbc, calib, bench = "auto", temperature_bins;
+  std::string log, iface, dbc, calib, temperature_bins;
+  PairingFlags pairing;
   double duration_s = 0.0;
   int sensor = 1;
   bool json = false;
   bool no_temperature_split = false;
   bool replace = false;
-  double window_ms = 20.0, latency_ms = 0.0, max_gap_ms = 50.0;
   int harmonics = -1;
   double radius_min = 0.8, radius_max = 1.2;
   double merge_tolerance_c = 5.0;
@@ -78,33 +79,19 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
   if (!flags.iface.empty() && !(flags.duration_s > 0.0))
     throw CliError(kExitUsage, "--iface needs --duration S (seconds to capture)");
 
-  auto dbc = gateway::load_dbc(flags.dbc, false);
-  if (!dbc) throw CliError(kExitBadData, (flags.dbc.empty() ? std::string("embedded dbc") : flags.dbc) + ": " + dbc.error());
-  gateway::SensorConfig sensor;
-  sensor.number = flags.sensor;
-  auto map = gateway::build_role_map(sensor);
-  if (!map) throw CliError(kExitBadData, map.error());
-  const protocol::DbcSource sources[] = {{dbc.value()->name, &dbc.value()->database, &dbc.value()->codec}};
-  auto roles = protocol::ResolvedRoles::resolve(map.value(), sources);
-  if (!roles) throw CliError(kExitBadData, roles.error());
-
+  const SensorRoles sensor = resolve_sensor_roles(flags.dbc, flags.sensor);
   gateway::EolLog log;
   if (!flags.log.empty()) {
-    auto read = gateway::read_eol_log(flags.log, roles.value());
+    auto read = gateway::read_eol_log(flags.log, *sensor.roles);
     if (!read) throw CliError(kExitIoError, read.error());
     log = std::move(read.value());
   } else {
-    log = capture(flags.iface, flags.duration_s, roles.value());
+    log = capture(flags.iface, flags.duration_s, *sensor.roles);
   }
 
   gateway::CalibrateOptions options;
   options.method = *method;
-  options.pairing.bench = flags.bench == "stepping"     ? gateway::BenchKind::kStepping
-                          : flags.bench == "continuous" ? gateway::BenchKind::kContinuous
-                                                        : gateway::BenchKind::kAuto;
-  options.pairing.window_ms = flags.window_ms;
-  options.pairing.latency_ms = flags.latency_ms;
-  options.pairing.max_gap_ms = flags.max_gap_ms;
+  options.pairing = pairing_options(flags.pairing);
   options.split_temperature = !flags.no_temperature_split;
   if (!flags.temperature_bins.empty() && flags.temperature_bins != "auto")
     options.temperature_edges = parse_edges(flags.temperature_bins);
@@ -114,9 +101,7 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
   std::optional<calib::SensorCalibration> existing;
   std::filesystem::path store_path;
   if (!flags.calib.empty()) {
-    gateway::GatewayConfig config;
-    config.calib_path = flags.calib;
-    store_path = gateway::store_path_for(config, flags.sensor);
+    store_path = sensor_store_path(flags.calib, flags.sensor);
     auto loaded = calib::load_calibration(store_path);
     if (loaded) {
       for (const auto& w : loaded->warnings) std::fprintf(stderr, "anglegw: %s: %s\n", store_path.c_str(), w.c_str());
@@ -168,14 +153,7 @@ void register_calibrate(CLI::App& app, int& exit_code) {
   cmd->add_option("--calib", flags->calib,
                   "calibration store to write or merge into (the gateway's --calib; sensor 2 uses <stem>.sensor2<ext>)");
   cmd->add_flag("--json", flags->json, "print the result as one JSON object on one line");
-  cmd->add_option("--bench", flags->bench, "auto (default), stepping or continuous")
-      ->check(CLI::IsMember({"auto", "stepping", "continuous"}));
-  cmd->add_option("--pairing-window", flags->window_ms,
-                  "stepping: largest age of the in-position REF_ANGLE frame, ms (default 20)");
-  cmd->add_option("--ref-latency", flags->latency_ms,
-                  "continuous: REF_ANGLE reports the angle this many ms late (default 0)");
-  cmd->add_option("--max-ref-gap", flags->max_gap_ms,
-                  "continuous: largest gap between two REF_ANGLE frames to interpolate, ms (default 50)");
+  add_pairing_options(*cmd, flags->pairing);
   cmd->add_option("--temperature-bins", flags->temperature_bins,
                   "bin edges in °C, comma separated (e.g. 0,60), or auto (default: clustering of plateaus)");
   cmd->add_flag("--no-temperature-split", flags->no_temperature_split, "one set from all samples");

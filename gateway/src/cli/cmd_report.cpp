@@ -10,15 +10,16 @@
 #include "anglegw/gateway/config.hpp"
 #include "anglegw/gateway/gateway.hpp"
 #include "anglegw/gateway/report.hpp"
+#include "bench_log_input.hpp"
 #include "command_registry.hpp"
 
 namespace anglegw::cli {
 namespace {
 
 struct ReportFlags {
-  std::string log, dbc, calib, output, svg_dir, bench = "auto";
+  std::string log, dbc, calib, output, svg_dir;
   int sensor = 1;
-  double window_ms = 20.0, latency_ms = 0.0;
+  PairingFlags pairing;
 };
 
 void write_file(const std::filesystem::path& path, const std::string& text) {
@@ -35,29 +36,15 @@ void write_file(const std::filesystem::path& path, const std::string& text) {
 }
 
 void report_command(const ReportFlags& flags, int& exit_code) {
-  auto dbc = gateway::load_dbc(flags.dbc, false);
-  if (!dbc) throw CliError(kExitBadData, (flags.dbc.empty() ? std::string("embedded dbc") : flags.dbc) + ": " + dbc.error());
-  gateway::SensorConfig sensor;
-  sensor.number = flags.sensor;
-  auto map = gateway::build_role_map(sensor);
-  if (!map) throw CliError(kExitBadData, map.error());
-  const protocol::DbcSource sources[] = {{dbc.value()->name, &dbc.value()->database, &dbc.value()->codec}};
-  auto roles = protocol::ResolvedRoles::resolve(map.value(), sources);
-  if (!roles) throw CliError(kExitBadData, roles.error());
-  auto log = gateway::read_eol_log(flags.log, roles.value());
+  const SensorRoles sensor = resolve_sensor_roles(flags.dbc, flags.sensor);
+  auto log = gateway::read_eol_log(flags.log, *sensor.roles);
   if (!log) throw CliError(kExitIoError, log.error());
 
   gateway::ReportInput input;
   input.log_name = flags.log;
-  input.options.pairing.bench = flags.bench == "stepping"     ? gateway::BenchKind::kStepping
-                                : flags.bench == "continuous" ? gateway::BenchKind::kContinuous
-                                                              : gateway::BenchKind::kAuto;
-  input.options.pairing.window_ms = flags.window_ms;
-  input.options.pairing.latency_ms = flags.latency_ms;
+  input.options.pairing = pairing_options(flags.pairing);
   if (!flags.calib.empty()) {
-    gateway::GatewayConfig config;
-    config.calib_path = flags.calib;
-    const auto path = gateway::store_path_for(config, flags.sensor);
+    const auto path = sensor_store_path(flags.calib, flags.sensor);
     auto loaded = calib::load_calibration(path);
     if (!loaded) throw CliError(kExitBadData, path.string() + ": " + loaded.error().message);
     input.store = loaded->calibration;
@@ -92,10 +79,7 @@ void register_report(CLI::App& app, int& exit_code) {
   cmd->add_option("--calib", flags->calib, "calibration store to judge (default: fit one on the log)");
   cmd->add_option("--output", flags->output, "HTML file to write")->required();
   cmd->add_option("--svg", flags->svg_dir, "also write each plot as its own SVG file into this directory");
-  cmd->add_option("--bench", flags->bench, "auto (default), stepping or continuous")
-      ->check(CLI::IsMember({"auto", "stepping", "continuous"}));
-  cmd->add_option("--pairing-window", flags->window_ms, "stepping: largest age of the in-position REF_ANGLE, ms");
-  cmd->add_option("--ref-latency", flags->latency_ms, "continuous: REF_ANGLE latency, ms");
+  add_pairing_options(*cmd, flags->pairing);
   cmd->callback([flags, &exit_code]() { report_command(*flags, exit_code); });
 }
 
