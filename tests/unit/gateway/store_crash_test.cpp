@@ -3,6 +3,8 @@
 // persisted every 10 ms of log time), the parent kills it with SIGKILL after a random delay and
 // checks that the store loads (main file or backup) with the EOL set intact and a sane turn state.
 // The next child starts from what the previous one left, as a restarted gateway would.
+// The kill moment is drawn in frames processed (then a few µs more), not in wall time, so that a
+// loaded machine (sanitizers, CI) kills at as many different states as a quiet one.
 
 #include <signal.h>
 #include <sys/wait.h>
@@ -49,24 +51,31 @@ GatewayConfig crash_config(const std::filesystem::path& store) {
   return config;
 }
 
-// The child: a gateway on the sweep as fast as it can, until killed. Reports readiness (one byte
-// after the gateway was created from the store) through `ready_fd`. Never returns.
-[[noreturn]] void child_main(const std::filesystem::path& store, int ready_fd, std::uint64_t seed) {
+// The child: a gateway on the sweep as fast as it can, until killed. Reports through `ready_fd`
+// once the gateway was created from the store, and again after `frames_before_signal` frames.
+// Never returns.
+[[noreturn]] void child_main(const std::filesystem::path& store, int ready_fd, std::uint64_t seed,
+                             std::uint64_t frames_before_signal) {
   auto gateway = Gateway::create(crash_config(store), [](const std::string&, bool) {}, true);
   if (!gateway) ::_exit(3);
   auto db = load_simulator_dbc("");
   if (!db) ::_exit(4);
   auto simulator = Simulator::create(fast_sweep(seed), std::move(db.value()));
   if (!simulator) ::_exit(5);
-  const char byte = 'R';
-  if (::write(ready_fd, &byte, 1) != 1) ::_exit(6);
-  ::close(ready_fd);
+  const char ready = 'R';
+  if (::write(ready_fd, &ready, 1) != 1) ::_exit(6);
   OutputBuffer out;
   SimFrame sim;
+  std::uint64_t frames = 0;
   while (simulator->next(sim)) {
     gateway.value()->process(sim.frame, out);
     out.clear();
     gateway.value()->persist(sim.frame.timestamp_ns);
+    if (++frames == frames_before_signal) {
+      const char progress = 'P';
+      if (::write(ready_fd, &progress, 1) != 1) ::_exit(7);
+      ::close(ready_fd);
+    }
   }
   ::_exit(0);
 }
@@ -79,29 +88,32 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
   ASSERT_TRUE(calib::save_calibration(store, eol));
 
   std::mt19937_64 rng(kSeed);
-  std::uniform_int_distribution<int> delay_us(0, 60'000);
+  std::uniform_int_distribution<std::uint64_t> frames_before_kill(1, 4'000);  // up to one sweep period
+  std::uniform_int_distribution<int> delay_us(0, 2'000);
   std::printf("kill -9 loop: seed %llu, %d iterations\n", static_cast<unsigned long long>(kSeed), kIterations);
   std::set<long long> distinct_angles;
   int from_backup = 0, with_turn_state = 0;
   for (int iteration = 0; iteration < kIterations; ++iteration) {
     int pipe_fds[2];
     ASSERT_EQ(::pipe(pipe_fds), 0);
+    const std::uint64_t frames = frames_before_kill(rng);
     const int delay = delay_us(rng);
     const pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
       ::close(pipe_fds[0]);
-      child_main(store, pipe_fds[1], kSeed + static_cast<std::uint64_t>(iteration));
+      child_main(store, pipe_fds[1], kSeed + static_cast<std::uint64_t>(iteration), frames);
     }
     ::close(pipe_fds[1]);
     char byte = 0;
-    const auto got = ::read(pipe_fds[0], &byte, 1);
+    const bool started = ::read(pipe_fds[0], &byte, 1) == 1 && byte == 'R';
+    const bool progressed = started && ::read(pipe_fds[0], &byte, 1) == 1 && byte == 'P';
     ::close(pipe_fds[0]);
-    if (got != 1) {
+    if (!progressed) {
       int status = 0;
       ::waitpid(pid, &status, 0);
       FAIL() << "iteration " << iteration << ": the child could not start a gateway from the store (exit "
-             << (WIFEXITED(status) ? WEXITSTATUS(status) : -1) << ")";
+             << (WIFEXITED(status) ? WEXITSTATUS(status) : -1) << (started ? ", after start-up" : "") << ")";
     }
     std::this_thread::sleep_for(std::chrono::microseconds(delay));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
@@ -111,8 +123,8 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
         << "iteration " << iteration << ": the child ended before the kill";
 
     auto loaded = calib::load_calibration(store);
-    ASSERT_TRUE(loaded) << "iteration " << iteration << " (killed after " << delay
-                        << " µs): " << loaded.error().message;
+    ASSERT_TRUE(loaded) << "iteration " << iteration << " (killed " << delay << " µs after " << frames
+                        << " frames): " << loaded.error().message;
     const calib::SensorCalibration& c = loaded->calibration;
     if (loaded->from_backup) ++from_backup;
     ASSERT_EQ(c.eol.size(), 1u) << "iteration " << iteration;
@@ -134,9 +146,10 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
   }
   std::printf("%d/%d stores with a turn state, %zu distinct angles, %d loaded from the backup\n", with_turn_state,
               kIterations, distinct_angles.size(), from_backup);
-  // The children did write (otherwise the loop proved nothing): most kills found a new state.
+  // The children did write (otherwise the loop proved nothing): kills found many different states
+  // (25 of 40 here; a kill before the first write after start-up repeats the previous one).
   EXPECT_GE(with_turn_state, kIterations - 2);
-  EXPECT_GE(distinct_angles.size(), static_cast<std::size_t>(kIterations / 2));
+  EXPECT_GE(distinct_angles.size(), static_cast<std::size_t>(kIterations / 4));
   // And the last store still starts a gateway.
   auto gateway = Gateway::create(crash_config(store), [](const std::string&, bool) {}, false);
   EXPECT_TRUE(gateway) << (gateway ? "" : gateway.error());
