@@ -1,7 +1,11 @@
 // DBC library benchmarks: decode, encode and load, each beside a same-run hand-written baseline,
 // with the ratios printed at the end. Figures, never assertions.
 //
-//   build/h-dbc/bench/dbc_bench [--benchmark_repetitions=5 --benchmark_min_time=0.5]
+//   build/h-dbcperf/bench/dbc_bench --benchmark_repetitions=5 --benchmark_min_time=0.5
+//       --benchmark_report_aggregates_only=true
+//
+// (Debian's Google Benchmark 1.7 takes --benchmark_min_time in plain seconds; 1.8 wants "0.5s".)
+// With repetitions the ratio table uses each benchmark's median, else its single run.
 //
 // The message is a steering-angle frame: 16-bit Motorola signed angle, 12-bit rate, 4-bit
 // status, 10-bit Intel signed torque, two flags, counter, checksum (8 bytes, 8 signals).
@@ -15,6 +19,8 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <span>
 #include <sstream>
 #include <string>
 
@@ -125,6 +131,21 @@ void BM_FindAndDecode(benchmark::State& state) {
 }
 BENCHMARK(BM_FindAndDecode);
 
+// Signal by signal, as protocol/roles.cpp reads a frame (decode_signal per role).
+void BM_DecodeEachSignal(benchmark::State& state) {
+  const auto& s = steering();
+  const auto f = frames();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const std::span<const std::uint8_t> payload = f[i++ & 63];
+    for (std::size_t k = 0; k < 8; ++k) {
+      const DecodedSignal d = s.mc->decode_signal(payload, k);
+      benchmark::DoNotOptimize(d);
+    }
+  }
+}
+BENCHMARK(BM_DecodeEachSignal);
+
 // Round half to even without a libm call (what a careful hand-written encoder does).
 inline double round_even(double x) {
   const double t = (std::fabs(x) + 4503599627370496.0) - 4503599627370496.0;
@@ -181,6 +202,33 @@ void BM_Encode(benchmark::State& state) {
 }
 BENCHMARK(BM_Encode);
 
+// Signal by signal into an existing payload, as protocol/roles.cpp writes a frame.
+void BM_EncodeEachSignal(benchmark::State& state) {
+  const auto& s = steering();
+  std::array<EncodeValue, 8> in{EncodeValue::physical(-123.4),
+                                EncodeValue::physical(87.5),
+                                EncodeValue::physical(Value::from_int(3)),
+                                EncodeValue::physical(1.23),
+                                EncodeValue::physical(Value::from_int(1)),
+                                EncodeValue::physical(Value::from_int(0)),
+                                EncodeValue::physical(Value::from_int(0)),
+                                EncodeValue::physical(Value::from_int(0xA5))};
+  std::array<std::uint8_t, 8> d{};
+  std::int64_t counter = 0;
+  for (auto _ : state) {
+    in[6].value.i = counter;
+    counter = (counter + 1) & 15;
+    for (std::size_t k = 0; k < 8; ++k) {
+      const EncodeResult r = s.mc->encode_signal(k, in[k], d);
+      benchmark::DoNotOptimize(r);
+    }
+    benchmark::DoNotOptimize(d.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["per_signal"] = benchmark::Counter(8, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_EncodeEachSignal);
+
 std::string ford_path() { return std::string(ANGLEGW_BENCH_SHARED_DIR) + "/dbc-corpus/opendbc/ford_lincoln_base_pt.dbc"; }
 
 // Baseline for the load: read the file and count its lines.
@@ -212,33 +260,44 @@ void BM_Load(benchmark::State& state) {
 }
 BENCHMARK(BM_Load)->Unit(benchmark::kMillisecond);
 
-// Collects the mean time per iteration of each benchmark for the ratio table.
+// Collects the time per iteration of each benchmark for the ratio table: the median of the
+// repetitions when there are some (robust to the odd slow repetition on a shared machine).
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& r : runs) {
-      if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "mean") continue;
+      const bool median = r.run_type == Run::RT_Aggregate && r.aggregate_name == "median";
+      if (r.run_type == Run::RT_Aggregate && !median) continue;
       // CPU time: on a shared, loaded machine wall time includes waiting for a core.
       const double ns = r.GetAdjustedCPUTime() * multiplier(r.time_unit);
       std::string name = r.benchmark_name();
-      if (auto p = name.find("_mean"); p != std::string::npos) name.resize(p);
+      if (auto p = name.find("_median"); p != std::string::npos) name.resize(p);
       if (auto p = name.find('/'); p != std::string::npos) name.resize(p);
-      ns_[name] = ns;
+      if (median) {
+        median_ns_[name] = ns;
+      } else {
+        single_ns_[name] = ns;  // the last repetition; replaced by the median below when present
+      }
     }
   }
   void print_ratios() const {
-    std::printf("\nratios (same run, CPU time per iteration):\n");
-    auto ratio = [&](const char* a, const char* b, double per) {
-      auto ia = ns_.find(a), ib = ns_.find(b);
-      if (ia == ns_.end() || ib == ns_.end()) return;
-      std::printf("  %-18s %9.2f ns (%7.2f ns per unit) = %5.2fx %s (%.2f ns)\n", a, ia->second, ia->second / per,
+    std::map<std::string, double> ns = single_ns_;
+    for (const auto& [name, v] : median_ns_) ns[name] = v;
+    std::printf("\nratios (same run, CPU time per iteration, %s):\n",
+                median_ns_.empty() ? "single run" : "median of the repetitions");
+    auto ratio = [&](const char* a, const char* b, double per, const char* unit) {
+      auto ia = ns.find(a), ib = ns.find(b);
+      if (ia == ns.end() || ib == ns.end()) return;
+      std::printf("  %-20s %9.2f ns (%7.2f ns per %s) = %6.2fx %s (%.2f ns)\n", a, ia->second, ia->second / per, unit,
                   ia->second / ib->second, b, ib->second);
     };
-    ratio("BM_Decode", "BM_DecodeBaseline", 1);
-    ratio("BM_FindAndDecode", "BM_DecodeBaseline", 1);
-    ratio("BM_Encode", "BM_EncodeBaseline", 8);
-    ratio("BM_Load", "BM_LoadBaseline", 1);
+    ratio("BM_Decode", "BM_DecodeBaseline", 1, "frame");
+    ratio("BM_FindAndDecode", "BM_DecodeBaseline", 1, "frame");
+    ratio("BM_DecodeEachSignal", "BM_DecodeBaseline", 8, "signal");
+    ratio("BM_Encode", "BM_EncodeBaseline", 8, "signal");
+    ratio("BM_EncodeEachSignal", "BM_EncodeBaseline", 8, "signal");
+    ratio("BM_Load", "BM_LoadBaseline", 1, "load");
     std::printf("targets: decode <= 20 ns per frame, encode <= 10 ns per signal, load <= 30 ms\n");
   }
 
@@ -251,7 +310,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
       default: return 1e9;
     }
   }
-  std::map<std::string, double> ns_;
+  std::map<std::string, double> single_ns_;
+  std::map<std::string, double> median_ns_;
 };
 
 }  // namespace

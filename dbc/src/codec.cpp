@@ -2,6 +2,13 @@
 // signal that spans 9 bytes), a byte swap for Motorola, a shift and a mask. The load window is
 // placed so that it stays inside the message: a payload at least `fast_length_` bytes long is
 // read in place; a shorter one is first copied into a zeroed stack buffer.
+//
+// Messages of at most 8 bytes (classic CAN; `single_word_`) have every window at byte 0: decode
+// loads the frame once as a little-endian word and its byte swap, encode builds the frame in one
+// register. Those common paths sit in decode()/encode() with everything else in
+// decode_general()/encode_general(), so that they stay small (no stack buffer, few saved
+// registers); fast_to_raw() is the inline common case of to_raw(), with the same floating-point
+// operations.
 
 #include "anglegw/dbc/codec.hpp"
 
@@ -38,6 +45,12 @@ inline std::uint64_t load_be64(const std::uint8_t* p) {
   std::memcpy(&v, p, 8);
   if constexpr (std::endian::native == std::endian::little) v = __builtin_bswap64(v);
   return v;
+}
+// The first `size` (< 8) bytes, zero-extended.
+inline std::uint64_t load_le_partial(const std::uint8_t* p, std::size_t size) {
+  alignas(8) std::uint8_t bytes[8] = {};
+  if (size) std::memcpy(bytes, p, size);
+  return load_le64(bytes);
 }
 inline void store_le64(std::uint8_t* p, std::uint64_t v) {
   if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap64(v);
@@ -101,34 +114,50 @@ Value integer_value(Int128 v) {
   return Value::from_double(static_cast<double>(v));
 }
 
-// The branch-light path: one load, optional byte swap, shift, mask, sign extension.
-inline void decode_fast(const SignalPlan& p, const std::uint8_t* data, DecodedSignal& out) {
-  std::uint64_t w;
-  std::memcpy(&w, data + p.window, 8);
-  if (p.big_endian) w = __builtin_bswap64(w);
-  const std::uint64_t v = (w >> p.rshift) & p.mask;
-  const std::int64_t s = static_cast<std::int64_t>(v << p.sext) >> p.sext;
-  out.raw.kind = static_cast<Value::Kind>(p.raw_kind);
-  out.raw.i = s;
-  if (p.fast == 1) {
-    out.physical = out.raw;
-  } else {
-    out.physical.kind = Value::Kind::kDouble;
-    out.physical.d = static_cast<double>(s) * p.factor + p.offset;
-  }
-  out.present = true;
+// Branch-free sign extension of a fast-path signal's masked bits: (bits ^ s) - s with s the
+// sign bit (0 for unsigned signals), modulo 2^64. Cheaper than a pair of variable shifts.
+inline std::int64_t sign_extended(const SignalPlan& p, std::uint64_t bits) {
+  return static_cast<std::int64_t>((bits ^ p.sign_bit) - p.sign_bit);
 }
 
-inline void convert(const SignalPlan& p, std::uint64_t bits, DecodedSignal& out) {
+// The fast path (signals with `SignalPlan::fast` set): from the little-endian word of the
+// signal's window, an optional byte swap, a shift, a mask and the sign extension.
+inline std::int64_t fast_raw(const SignalPlan& p, std::uint64_t le_word) {
+  const std::uint64_t word = p.big_endian ? __builtin_bswap64(le_word) : le_word;
+  return sign_extended(p, (word >> p.rshift) & p.mask);
+}
+
+// Builds the result in a local and assigns it whole, so that `physical = raw` copies registers:
+// copying `out.raw` into `out.physical` read back two stores just made, a store-to-load
+// forwarding stall that cost more than the extraction itself.
+inline void store_fast(const SignalPlan& p, std::int64_t raw, DecodedSignal& out) {
+  DecodedSignal d;
+  d.raw.kind = static_cast<Value::Kind>(p.raw_kind);
+  d.raw.i = raw;
+  if (p.fast == 1) {
+    d.physical = d.raw;
+  } else {
+    d.physical.kind = Value::Kind::kDouble;
+    d.physical.d = static_cast<double>(raw) * p.factor + p.offset;
+  }
+  d.present = true;
+  out = d;
+}
+
+inline void decode_fast(const SignalPlan& p, const std::uint8_t* data, DecodedSignal& out) {
+  store_fast(p, fast_raw(p, load_le64(data + p.window)), out);
+}
+
+// Any signal, from its raw bits. Returned by value so that the caller stores it whole (see
+// store_fast).
+inline DecodedSignal converted(const SignalPlan& p, std::uint64_t bits) {
+  DecodedSignal out;
+  out.present = true;
   switch (p.conversion) {
     case kIdentity:
-      if (p.is_signed) {
-        out.raw = Value::from_int(sign_extend(bits, p.length));
-      } else {
-        out.raw = Value::from_uint(bits);
-      }
+      out.raw = p.is_signed ? Value::from_int(sign_extend(bits, p.length)) : Value::from_uint(bits);
       out.physical = out.raw;
-      return;
+      return out;
     case kDoubleLinear:
       if (p.is_signed) {
         const std::int64_t r = sign_extend(bits, p.length);
@@ -138,7 +167,7 @@ inline void convert(const SignalPlan& p, std::uint64_t bits, DecodedSignal& out)
         out.raw = Value::from_uint(bits);
         out.physical = Value::from_double(static_cast<double>(bits) * p.factor + p.offset);
       }
-      return;
+      return out;
     case kIntLinear: {
       Int128 r;
       if (p.is_signed) {
@@ -150,7 +179,7 @@ inline void convert(const SignalPlan& p, std::uint64_t bits, DecodedSignal& out)
         r = static_cast<Int128>(bits);
       }
       out.physical = integer_value(r * p.int_factor + p.int_offset);
-      return;
+      return out;
     }
     default: {
       double f;
@@ -164,7 +193,7 @@ inline void convert(const SignalPlan& p, std::uint64_t bits, DecodedSignal& out)
       }
       out.raw = Value::from_double(f);
       out.physical = p.conversion == kFloatIdentity ? out.raw : Value::from_double(f * p.factor + p.offset);
-      return;
+      return out;
     }
   }
 }
@@ -201,6 +230,92 @@ Int128 divide_half_even(Int128 num, Int128 den) {
 
 std::uint64_t raw_from_int128(Int128 v) { return static_cast<std::uint64_t>(static_cast<Uint128>(v)); }
 
+// The common cases of MessageCodec::to_raw, inline: the same floating-point operations as the
+// general path, so the same bits. false: not a common case, or out of range, or not a number;
+// the general path decides (and reports the error). Forced inline: gcc -O2 would call it.
+[[gnu::always_inline]] inline bool fast_to_raw(const SignalPlan& p, const EncodeValue& in,
+                                               const EncodeOptions& options, std::uint64_t& raw_bits) {
+  const Value& value = in.value;
+  if (in.kind == EncodeValue::Kind::kPhysical && p.fast_encode) {
+    const double x = value.as_double();
+    if (options.check_physical_range && p.has_range && options.range != RangePolicy::kWrap &&
+        !(x >= p.phys_min && x <= p.phys_max))
+      return false;
+    if (value.kind != Value::Kind::kDouble && p.conversion == kIdentity) {
+      // An integer is its own raw value. Within 53 bits the double comparison is exact: the
+      // conversion to double is monotonic and the bounds are representable.
+      if (!(x >= p.raw_min && x <= p.raw_max)) return false;
+      raw_bits = (value.kind == Value::Kind::kInt ? static_cast<std::uint64_t>(value.i) : value.u) & p.mask;
+      return true;
+    }
+    const double r = round_half_even(p.conversion == kIdentity ? x : (x - p.offset) / p.factor);
+    if (!(r >= p.raw_min && r <= p.raw_max)) return false;
+    raw_bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r)) & p.mask;
+    return true;
+  }
+  if (in.kind == EncodeValue::Kind::kRaw && p.fast_raw_encode) {
+    if (value.kind == Value::Kind::kDouble) {
+      const double r = round_half_even(value.d);
+      if (!(r >= p.raw_min && r <= p.raw_max)) return false;
+      raw_bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r)) & p.mask;
+      return true;
+    }
+    const double x = value.as_double();  // exact comparison, as above
+    if (!(x >= p.raw_min && x <= p.raw_max)) return false;
+    raw_bits = (value.kind == Value::Kind::kInt ? static_cast<std::uint64_t>(value.i) : value.u) & p.mask;
+    return true;
+  }
+  return false;
+}
+
+// decode_signal() from a payload shorter than the message's windows, through a zeroed buffer.
+// Apart (and not inline) so that the in-place path needs no buffer on its stack.
+[[gnu::noinline]] DecodedSignal decode_from_short_payload(const SignalPlan& p, std::span<const std::uint8_t> payload) {
+  alignas(8) std::uint8_t buffer[kBufferSize] = {};
+  if (!payload.empty()) std::memcpy(buffer, payload.data(), std::min<std::size_t>(payload.size(), kBufferSize - 8));
+  if (p.fast) {
+    DecodedSignal o;
+    decode_fast(p, buffer, o);
+    return o;
+  }
+  return converted(p, extract(p, buffer));
+}
+
+// insert() into a payload shorter than the message's windows, through a zeroed buffer. Apart
+// (and not inline) so that the in-place path needs no buffer on its stack.
+[[gnu::noinline]] void insert_into_short_payload(const SignalPlan& p, std::span<std::uint8_t> payload,
+                                                 std::uint64_t raw) {
+  alignas(8) std::uint8_t buffer[kBufferSize] = {};
+  const std::size_t copy = std::min<std::size_t>(payload.size(), kBufferSize - 8);
+  if (copy) std::memcpy(buffer, payload.data(), copy);
+  insert(p, buffer, raw);
+  if (copy) std::memcpy(payload.data(), buffer, copy);
+}
+
+// insert() for a single_word_ message, in a register: `word` holds payload bytes 0-7 as a
+// little-endian number, in which a Motorola signal's bits are the byte swap of its big-endian
+// placement. Later signals overwrite overlapping bits, as insert() does.
+inline std::uint64_t insert_into_word(const SignalPlan& p, std::uint64_t word, std::uint64_t raw) {
+  std::uint64_t field = p.mask << p.rshift;
+  std::uint64_t bits = (raw & p.mask) << p.rshift;
+  if (p.big_endian) {
+    field = __builtin_bswap64(field);
+    bits = __builtin_bswap64(bits);
+  }
+  return (word & ~field) | bits;
+}
+
+// Writes the first `length` (<= 8) bytes of a single_word_ frame.
+inline void store_word(std::span<std::uint8_t> payload, std::uint32_t length, std::uint64_t word) {
+  if (length == 8) {
+    store_le64(payload.data(), word);
+  } else if (length) {
+    alignas(8) std::uint8_t bytes[8];
+    store_le64(bytes, word);
+    std::memcpy(payload.data(), bytes, length);
+  }
+}
+
 }  // namespace
 
 std::string_view to_string(EncodeStatus status) {
@@ -216,6 +331,27 @@ std::string_view to_string(EncodeStatus status) {
 }
 
 DecodeResult MessageCodec::decode(std::span<const std::uint8_t> payload, std::span<DecodedSignal> out) const noexcept {
+  const std::size_t size = payload.size();
+  const std::size_t n = plans_.size();
+  if (!word_decode_ || size < all_end_ || out.size() < n) return decode_general(payload, out);
+  // The common case, kept apart from decode_general so that it stays small: the whole frame in
+  // one 64-bit word, every signal extracted from it.
+  const std::uint64_t le = size >= 8 ? load_le64(payload.data()) : load_le_partial(payload.data(), size);
+  const std::uint64_t be = __builtin_bswap64(le);
+  for (std::size_t i = 0; i < n; ++i) {
+    const SignalPlan& p = plans_[i];
+    const std::uint64_t word = p.big_endian ? be : le;
+    store_fast(p, sign_extended(p, (word >> p.rshift) & p.mask), out[i]);
+  }
+  DecodeResult result;
+  if (size < message_->length) result.flags = kDecodeShortFrame;
+  else if (size > message_->length) result.flags = kDecodeLongFrame;
+  result.present = static_cast<std::uint16_t>(n);
+  return result;
+}
+
+DecodeResult MessageCodec::decode_general(std::span<const std::uint8_t> payload,
+                                          std::span<DecodedSignal> out) const noexcept {
   DecodeResult result;
   const std::size_t size = payload.size();
   const std::uint8_t* data = payload.data();
@@ -242,8 +378,7 @@ DecodeResult MessageCodec::decode(std::span<const std::uint8_t> payload, std::sp
         if (p.fast) {
           decode_fast(p, data, out[i]);
         } else {
-          convert(p, extract(p, data), out[i]);
-          out[i].present = true;
+          out[i] = converted(p, extract(p, data));
         }
         ++present;
       } else {
@@ -273,8 +408,7 @@ DecodeResult MessageCodec::decode(std::span<const std::uint8_t> payload, std::sp
     if (p.fast) {
       decode_fast(p, data, o);
     } else {
-      convert(p, extract(p, data), o);
-      o.present = true;
+      o = converted(p, extract(p, data));
     }
     ++present;
     if (p.selects_count) {
@@ -288,39 +422,29 @@ DecodeResult MessageCodec::decode(std::span<const std::uint8_t> payload, std::sp
 }
 
 DecodedSignal MessageCodec::decode_signal(std::span<const std::uint8_t> payload, std::size_t index) const noexcept {
-  DecodedSignal o;
-  if (index >= plans_.size()) return o;
+  if (index >= plans_.size()) return {};
   const SignalPlan& p = plans_[index];
-  if (p.end > payload.size()) return o;
-  alignas(8) std::uint8_t buffer[kBufferSize];
-  const std::uint8_t* data = payload.data();
-  if (payload.size() < fast_length_) {
-    std::memset(buffer, 0, sizeof buffer);
-    if (!payload.empty()) std::memcpy(buffer, data, std::min<std::size_t>(payload.size(), kBufferSize - 8));
-    data = buffer;
+  if (p.end > payload.size()) return {};
+  if (payload.size() < fast_length_) return decode_from_short_payload(p, payload);
+  if (p.fast) {
+    DecodedSignal o;
+    decode_fast(p, payload.data(), o);
+    return o;
   }
-  convert(p, extract(p, data), o);
-  o.present = true;
-  return o;
+  return converted(p, extract(p, payload.data()));
 }
 
 EncodeResult MessageCodec::to_raw(std::size_t index, const EncodeValue& in, std::uint64_t& raw_bits,
                                   const EncodeOptions& options) const noexcept {
+  if (index >= plans_.size()) return {EncodeStatus::kMissingSignal, static_cast<std::int32_t>(index)};
+  if (fast_to_raw(plans_[index], in, options, raw_bits)) return {};
+  return general_to_raw(index, in, raw_bits, options);
+}
+
+EncodeResult MessageCodec::general_to_raw(std::size_t index, const EncodeValue& in, std::uint64_t& raw_bits,
+                                          const EncodeOptions& options) const noexcept {
   const auto fail = [&](EncodeStatus s) { return EncodeResult{s, static_cast<std::int32_t>(index)}; };
-  if (index >= plans_.size()) return fail(EncodeStatus::kMissingSignal);
   const SignalPlan& p = plans_[index];
-  if (p.fast_encode && in.kind == EncodeValue::Kind::kPhysical && in.value.kind == Value::Kind::kDouble) {
-    // Common case: a double for a scaled integer signal, inside both ranges.
-    const double x = in.value.d;
-    if (!(options.check_physical_range && p.has_range && options.range != RangePolicy::kWrap &&
-          !(x >= p.phys_min && x <= p.phys_max))) {
-      const double r = round_half_even(p.conversion == kIdentity ? x : (x - p.offset) / p.factor);
-      if (r >= p.raw_min && r <= p.raw_max) {
-        raw_bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r)) & p.mask;
-        return {};
-      }
-    }
-  }
   const Signal& sig = message_->signals[index];
   const bool is_float = p.conversion == kFloatIdentity || p.conversion == kFloatLinear;
 
@@ -409,16 +533,52 @@ EncodeResult MessageCodec::to_raw(std::size_t index, const EncodeValue& in, std:
 EncodeResult MessageCodec::encode(std::span<const EncodeValue> in, std::span<std::uint8_t> payload,
                                   const EncodeOptions& options) const noexcept {
   const std::uint32_t length = message_->length;
+  const std::size_t n = plans_.size();
+  if (!word_encode_ || payload.size() < length || in.size() < n) return encode_general(in, payload, options);
+  // The common case, kept apart from encode_general so that it stays small: every
+  // value takes the inline path and the frame is built in one register. The first value that
+  // does not (out of range, missing, float, ...) hands the whole message to encode_general,
+  // which starts again: nothing has been written yet.
+  std::uint64_t word = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const SignalPlan& p = plans_[i];
+    std::uint64_t raw;
+    if (!fast_to_raw(p, in[i], options, raw)) return encode_general(in, payload, options);
+    word = insert_into_word(p, word, raw);
+  }
+  store_word(payload, length, word);
+  return {};
+}
+
+EncodeResult MessageCodec::encode_general(std::span<const EncodeValue> in, std::span<std::uint8_t> payload,
+                                          const EncodeOptions& options) const noexcept {
+  const std::uint32_t length = message_->length;
   if (payload.size() < length) return {EncodeStatus::kBufferTooSmall, -1};
-  alignas(8) std::uint8_t buffer[kBufferSize] = {};
   const EncodeValue unset{};
   const std::size_t n = plans_.size();
+  // Raw bits of signal i: the inline common case, else the general path.
+  const auto raw_of = [&](std::size_t i, const EncodeValue& v, std::uint64_t& raw) -> EncodeResult {
+    if (fast_to_raw(plans_[i], v, options, raw)) return {};
+    return general_to_raw(i, v, raw, options);
+  };
+  if (!multiplexed_ && single_word_) {
+    std::uint64_t word = 0;  // the whole frame, in a register
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint64_t raw = 0;
+      const EncodeResult r = raw_of(i, i < in.size() ? in[i] : unset, raw);
+      if (!r.ok()) return r;
+      word = insert_into_word(plans_[i], word, raw);
+    }
+    store_word(payload, length, word);
+    return {};
+  }
+  alignas(8) std::uint8_t buffer[kBufferSize] = {};
   if (!multiplexed_) {
     for (std::size_t i = 0; i < n; ++i) {
       const SignalPlan& p = plans_[i];
       if (p.end > length && p.end > kBufferSize - 8) continue;  // can never be encoded
       std::uint64_t raw = 0;
-      const EncodeResult r = to_raw(i, i < in.size() ? in[i] : unset, raw, options);
+      const EncodeResult r = raw_of(i, i < in.size() ? in[i] : unset, raw);
       if (!r.ok()) return r;
       if (p.end <= kBufferSize - 8) insert(p, buffer, raw);
     }
@@ -454,7 +614,7 @@ EncodeResult MessageCodec::encode(std::span<const EncodeValue> in, std::span<std
         continue;
       }
       std::uint64_t raw = 0;
-      const EncodeResult r = to_raw(i, v, raw, options);
+      const EncodeResult r = raw_of(i, v, raw);
       if (!r.ok()) return r;
       if (p.end <= kBufferSize - 8) insert(p, buffer, raw);
     }
@@ -468,18 +628,16 @@ EncodeResult MessageCodec::encode_signal(std::size_t index, const EncodeValue& v
   if (index >= plans_.size()) return {EncodeStatus::kMissingSignal, static_cast<std::int32_t>(index)};
   const SignalPlan& p = plans_[index];
   if (p.end > payload.size()) return {EncodeStatus::kBufferTooSmall, static_cast<std::int32_t>(index)};
-  std::uint64_t raw = 0;
-  const EncodeResult r = to_raw(index, value, raw, options);
-  if (!r.ok()) return r;
+  std::uint64_t raw;
+  if (!fast_to_raw(p, value, options, raw)) {
+    const EncodeResult r = general_to_raw(index, value, raw, options);
+    if (!r.ok()) return r;
+  }
   if (payload.size() >= fast_length_) {  // every window lies inside the payload: in place
     insert(p, payload.data(), raw);
-    return {};
+  } else {
+    insert_into_short_payload(p, payload, raw);
   }
-  alignas(8) std::uint8_t buffer[kBufferSize] = {};
-  const std::size_t copy = std::min<std::size_t>(payload.size(), kBufferSize - 8);
-  if (copy) std::memcpy(buffer, payload.data(), copy);
-  insert(p, buffer, raw);
-  if (copy) std::memcpy(payload.data(), buffer, copy);
   return {};
 }
 
@@ -554,6 +712,7 @@ Codec::Codec(const Database& db) {
       }
       p.raw_kind = static_cast<std::uint8_t>(s.is_signed ? Value::Kind::kInt : Value::Kind::kUint);
       p.sext = static_cast<std::uint8_t>(s.is_signed ? 64u - s.length : 0u);
+      p.sign_bit = s.is_signed && s.length > 0 ? std::uint64_t{1} << (s.length - 1) : 0;
       if (!p.wide && std::endian::native == std::endian::little) {
         if (p.conversion == kIdentity) p.fast = 1;
         else if (p.conversion == kDoubleLinear && (s.is_signed || s.length < 64)) p.fast = 2;
@@ -561,8 +720,9 @@ Codec::Codec(const Database& db) {
       p.has_range = s.has_range();
       p.phys_min = s.minimum;
       p.phys_max = s.maximum;
-      if (!s.is_float() && s.length <= 53 && (p.conversion == kIdentity || p.conversion == kDoubleLinear)) {
-        p.fast_encode = true;
+      if (!s.is_float() && s.length <= 53) {
+        p.fast_raw_encode = true;
+        p.fast_encode = p.conversion == kIdentity || p.conversion == kDoubleLinear;
         p.raw_min = s.is_signed ? -std::ldexp(1.0, static_cast<int>(s.length) - 1) : 0.0;
         p.raw_max = s.is_signed ? std::ldexp(1.0, static_cast<int>(s.length) - 1) - 1 : std::ldexp(1.0, static_cast<int>(s.length)) - 1;
       }
@@ -573,6 +733,11 @@ Codec::Codec(const Database& db) {
       mc.all_end_ = std::max(mc.all_end_, p.end);
       mc.all_fast_ = mc.all_fast_ && p.fast != 0;
     }
+    // fast_length_ 8 puts every window at byte 0 and leaves no wide signal.
+    mc.single_word_ = fast == 8 && mc.all_end_ <= 8 && m.length <= 8;
+    mc.word_decode_ = mc.single_word_ && mc.all_fast_ && !mc.multiplexed_;
+    mc.word_encode_ = mc.single_word_ && !mc.multiplexed_ &&
+                      std::all_of(mc.plans_.begin(), mc.plans_.end(), [](const SignalPlan& p) { return p.fast_raw_encode; });
     // Evaluation order: by depth in the multiplexer tree.
     std::vector<std::uint32_t> depth(n, 0);
     for (std::size_t i = 0; i < n; ++i) {

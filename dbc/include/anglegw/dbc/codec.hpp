@@ -112,17 +112,20 @@ struct SignalPlan {
   std::uint32_t window = 0;     // first byte of the 8-byte load window
   std::uint32_t end = 0;        // payload bytes needed to hold the signal (last byte + 1)
   std::uint64_t mask = 0;       // low `length` bits
+  std::uint64_t sign_bit = 0;   // 1 << (length - 1) if signed, else 0: sign extension is
+                                //   (bits ^ sign_bit) - sign_bit
   std::uint8_t rshift = 0;      // right shift of the (byte-swapped for Motorola) window
   std::uint8_t sext = 0;        // sign extension shift (64 - length for signed, else 0)
   std::uint8_t fast = 0;        // 0 generic, 1 identity, 2 double raw * factor + offset
   std::uint8_t raw_kind = 0;    // Value::Kind of the raw value
   bool big_endian = false;
   bool fast_encode = false;     // integer signal of at most 53 bits, not integer-scaled
+  bool fast_raw_encode = false; // integer signal of at most 53 bits (raw inputs)
   std::uint8_t conversion = 0;  // internal conversion kind
   std::uint8_t value_type = 0;  // ValueType
   double factor = 1;
   double offset = 0;
-  double raw_min = 0;           // raw range of the bits (fast_encode)
+  double raw_min = 0;           // raw range of the bits (fast_raw_encode)
   double raw_max = 0;
   double phys_min = 0;          // declared physical range
   double phys_max = 0;
@@ -172,6 +175,15 @@ class MessageCodec {
 
  private:
   friend class Codec;
+  // What decode() and encode() do not do inline (multiplexing, short frames, wide or float
+  // signals, range policies, errors); out of line so that the common paths stay small.
+  [[gnu::noinline]] DecodeResult decode_general(std::span<const std::uint8_t> payload,
+                                                std::span<DecodedSignal> out) const noexcept;
+  [[gnu::noinline]] EncodeResult encode_general(std::span<const EncodeValue> in, std::span<std::uint8_t> payload,
+                                                const EncodeOptions& options) const noexcept;
+  // to_raw() without its inline common case.
+  EncodeResult general_to_raw(std::size_t index, const EncodeValue& value, std::uint64_t& raw_bits,
+                              const EncodeOptions& options) const noexcept;
   const Message* message_ = nullptr;
   std::vector<SignalPlan> plans_;
   std::vector<std::uint32_t> order_;  // evaluation order: multiplexors before their children
@@ -179,6 +191,10 @@ class MessageCodec {
   std::uint32_t fast_length_ = 8;     // payloads at least this long take the no-copy path
   std::uint32_t all_end_ = 0;         // payload length holding every signal
   bool all_fast_ = false;             // every signal on the fast path
+  bool single_word_ = false;          // message of at most 8 bytes, every signal in bytes 0-7:
+                                      //   one 64-bit word holds the whole frame
+  bool word_decode_ = false;          // single_word_, all_fast_ and not multiplexed
+  bool word_encode_ = false;          // single_word_, not multiplexed, every signal fast_raw_encode
   bool multiplexed_ = false;
 };
 
