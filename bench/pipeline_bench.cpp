@@ -7,9 +7,14 @@
 //
 //   build/h-bench/bench/pipeline_bench [--benchmark_repetitions=5 --benchmark_min_time=0.5]
 //
-// Input: 4000 simulator frames (shipped DBC, 1 kHz, 90 °/s constant speed: exactly one turn and a
-// multiple of 16 counter values), replayed in a loop with timestamps advanced by 4 s per lap, so
-// the gateway sees one continuous, valid stream. The calibration store holds the simulator's
+// BM_RolesReadSensorRaw and BM_RolesEncodeAngleOut time the role layer's part of process() alone
+// (the four reads of SENSOR_RAW; ANGLE_OUT's nine writes and its seal).
+//
+// Input: 4000 simulator frames (shipped DBC, 1 kHz, a ±1.5-turn sine sweep with a 4 s period: one
+// whole period, so each lap ends where the next begins, and a multiple of 16 counter values),
+// replayed in a loop with timestamps advanced by 4 s per lap, so the gateway sees one continuous,
+// valid stream that crosses turns both ways and stays inside ANGLE's ±4194° (a constant speed, as
+// before, left that range after 12 laps: 97 % of the timed frames were saturated, invalid ones). The calibration store holds the simulator's
 // truth parameters at 25 °C (as tests/support/gateway_harness.hpp does).
 
 #include <benchmark/benchmark.h>
@@ -91,8 +96,9 @@ const Input& input() {
     gateway::SimulatorConfig config;
     config.seed = 7;
     config.duration_s = static_cast<double>(kFrames) / config.rate_hz;
-    config.motion.kind = gateway::MotionKind::kConstantSpeed;
-    config.motion.speed_deg_s = 90.0;
+    config.motion.kind = gateway::MotionKind::kSineSweep;
+    config.motion.sweep_turns = 1.5;
+    config.motion.sweep_period_s = static_cast<double>(kFrames) / config.rate_hz;
     auto db = gateway::load_simulator_dbc("");
     if (!db) std::abort();
     auto sim = gateway::Simulator::create(config, std::move(db.value()));
@@ -191,10 +197,91 @@ void BM_GatewayProcess(benchmark::State& state) {
   report_allocations(state, before);
   const auto& c = gw->pipelines()[0].counters();
   state.counters["valid_share"] = static_cast<double>(c.used) / static_cast<double>(std::max<std::uint64_t>(1, c.received));
+  // ANGLE beyond its signal's range (saturated, published invalid): the path a real stream
+  // should not be timed on.
+  state.counters["saturated_share"] = static_cast<double>(c.saturated) / static_cast<double>(std::max<std::uint64_t>(1, c.sent));
   state.counters["out_per_frame"] = static_cast<double>(sent) / static_cast<double>(state.iterations());
   if (!gw->pipelines()[0].calibrated()) state.SkipWithError("pipeline not calibrated");
 }
 BENCHMARK(BM_GatewayProcess)->ArgNames({"online", "tick_persist"})->Args({1, 0})->Args({0, 0})->Args({1, 1});
+
+// ---------------------------------------------------------------------------------------------
+// The role layer alone (shipped DBC, sensor 1): the two parts of process() that go through
+// protocol::ResolvedRoles, to see how much of the pipeline they are.
+
+struct ShippedRoles {
+  std::unique_ptr<gateway::LoadedDbc> dbc;
+  std::unique_ptr<protocol::ResolvedRoles> roles;
+};
+const ShippedRoles& shipped_roles() {
+  static const ShippedRoles shipped = [] {
+    ShippedRoles r;
+    auto dbc = gateway::load_dbc("", false);
+    if (!dbc) std::abort();
+    r.dbc = std::move(dbc.value());
+    const std::vector<protocol::DbcSource> sources{{"anglegw.dbc", &r.dbc->database, &r.dbc->codec}};
+    auto roles = protocol::ResolvedRoles::resolve(protocol::default_role_map(1), sources);
+    if (!roles) std::abort();
+    r.roles = std::make_unique<protocol::ResolvedRoles>(std::move(roles.value()));
+    return r;
+  }();
+  return shipped;
+}
+
+// raw_x, raw_y, temperature, sensor_status of one SENSOR_RAW, as process_sensor_frame reads them.
+void BM_RolesReadSensorRaw(benchmark::State& state) {
+  const Input& in = input();
+  const protocol::ResolvedRoles& roles = *shipped_roles().roles;
+  std::size_t i = 0;
+  const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
+  for (auto _ : state) {
+    const auto payload = in.frames[i].payload();
+    if (++i == kFrames) i = 0;
+    double x = 0, y = 0, t = 0, status = 0;
+    bool present = roles.read(protocol::Role::kRawX, payload, x);
+    present &= roles.read(protocol::Role::kRawY, payload, y);
+    present &= roles.read(protocol::Role::kTemperature, payload, t);
+    present &= roles.read(protocol::Role::kSensorStatus, payload, status);
+    benchmark::DoNotOptimize(present);
+    benchmark::DoNotOptimize(x);
+    benchmark::DoNotOptimize(y);
+    benchmark::DoNotOptimize(t);
+    benchmark::DoNotOptimize(status);
+  }
+  report_allocations(state, before);
+}
+BENCHMARK(BM_RolesReadSensorRaw);
+
+// One ANGLE_OUT as emit_angle encodes it: start values, angle, rate, 7 flags, counter and CRC.
+void BM_RolesEncodeAngleOut(benchmark::State& state) {
+  const protocol::ResolvedRoles& roles = *shipped_roles().roles;
+  protocol::E2eSealer sealer(roles.message(protocol::MessageSlot::kAngleOut)->e2e);
+  protocol::Frame frame;
+  double angle = -720.0;
+  std::uint32_t flags = 0;
+  const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
+  for (auto _ : state) {
+    angle += 0.09;
+    ++flags;
+    roles.prepare(protocol::MessageSlot::kAngleOut, frame);
+    const auto payload = frame.payload();
+    using protocol::Role;
+    roles.write(Role::kAngle, angle, payload);
+    roles.write(Role::kAngleRate, 90.0, payload);
+    roles.write(Role::kAngleValid, (flags & 1u) != 0, payload);
+    roles.write(Role::kCalibrated, true, payload);
+    roles.write(Role::kOnlineActive, (flags & 2u) != 0, payload);
+    roles.write(Role::kSignalFault, false, payload);
+    roles.write(Role::kInputStale, false, payload);
+    roles.write(Role::kInputError, (flags & 4u) != 0, payload);
+    roles.write(Role::kTurnUnknown, false, payload);
+    sealer.seal(payload);
+    benchmark::DoNotOptimize(frame.data.data());
+    benchmark::ClobberMemory();
+  }
+  report_allocations(state, before);
+}
+BENCHMARK(BM_RolesEncodeAngleOut);
 
 // ---------------------------------------------------------------------------------------------
 // Baseline: the same frame by hand. Decode (Intel little-endian fields of SENSOR_RAW), CRC check,

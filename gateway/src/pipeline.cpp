@@ -37,7 +37,8 @@ SensorPipeline::SensorPipeline(const SensorConfig& config, const protocol::Resol
       roles_(&roles),
       input_error_(static_cast<std::int64_t>(config.input_error_hold_ms * 1e6)),
       tracker_(config.turn_unknown_policy),
-      rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)) {}
+      rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)),
+      single_turn_rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)) {}
 
 Result<SensorPipeline, std::string> SensorPipeline::create(const SensorConfig& config,
                                                            const protocol::ResolvedRoles& roles,
@@ -200,28 +201,32 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
 
   if (e2e.accepted()) {
     advance_sender_clock(e2e, now_ns);
-    const auto x = roles_->read(Role::kRawX, frame.payload());
-    const auto y = roles_->read(Role::kRawY, frame.payload());
-    if (const auto temperature = roles_->read(Role::kTemperature, frame.payload())) temperature_c_ = *temperature;
-    const auto status = roles_->read(Role::kSensorStatus, frame.payload());
-    if (x && y) {
-      unchanged_frames_ = (*x == last_x_ && *y == last_y_) ? unchanged_frames_ + 1 : 0;
-      last_x_ = *x;
-      last_y_ = *y;
+    // The bool form of read(): no std::optional on the frame path (see roles.hpp).
+    const auto payload = frame.payload();
+    double x = 0.0, y = 0.0, status = 0.0;
+    const bool has_x = roles_->read(Role::kRawX, payload, x);
+    const bool has_y = roles_->read(Role::kRawY, payload, y);
+    const bool has_xy = has_x && has_y;
+    (void)roles_->read(Role::kTemperature, payload, temperature_c_);  // kept when absent
+    const bool has_status = roles_->read(Role::kSensorStatus, payload, status);
+    if (has_xy) {
+      unchanged_frames_ = (x == last_x_ && y == last_y_) ? unchanged_frames_ + 1 : 0;
+      last_x_ = x;
+      last_y_ = y;
     }
-    if (!x || !y) {
+    if (!has_xy) {
       signal_fault_ = true;
     } else if (config_.stuck_frames > 0 && unchanged_frames_ >= config_.stuck_frames) {
       signal_fault_ = true;
       ++counters_.stuck_faults;
-    } else if (status && *status != 0.0) {
+    } else if (has_status && status != 0.0) {
       signal_fault_ = true;
       ++counters_.status_faults;
-    } else if (!ensure_corrector(*x, *y)) {
+    } else if (!ensure_corrector(x, y)) {
       signal_fault_ = true;
       ++counters_.radius_faults;
     } else {
-      const calib::AngleSample sample = corrector_->apply(*x, *y, temperature_c_);
+      const calib::AngleSample sample = corrector_->apply(x, y, temperature_c_);
       if (!sample.ok()) {
         signal_fault_ = true;
         ++counters_.radius_faults;
@@ -232,7 +237,8 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
         // neither bunched receive times nor a mis-declared cycle raise a false fault.
         const double gap_s = static_cast<double>(std::max(sender_time_ns_ - last_valid_sender_ns_,
                                                           now_ns - last_valid_ns_)) * 1e-9;
-        const bool long_gap = !have_valid_ || gap_s * config_.max_rate_deg_s > 180.0;
+        const bool gap_beyond_half_turn = gap_s * config_.max_rate_deg_s > 180.0;
+        const bool long_gap = !have_valid_ || gap_beyond_half_turn;
         if (have_valid_ && long_gap) tracker_.mark_gap();
         if (!long_gap) {
           const double step = std::fabs(wrap_angle_deg(sample.angle_deg - last_single_deg_));
@@ -242,8 +248,24 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
           }
         }
         if (!signal_fault_) {
-          online_add(*x, *y, temperature_c_);
+          online_add(x, y, temperature_c_);
+          const bool turn_was_unknown = tracker_.turn_unknown();
           const TurnTracker::Update turn = tracker_.update(sample.angle_deg);
+          if (turn.turn_unknown && !turn.settled_by_policy) {
+            // A fresh single-turn trajectory when the turn has just become unknown, or after a gap
+            // too long to unwrap across (have_valid_ stays false while unknown: not long_gap).
+            if (!turn_was_unknown || gap_beyond_half_turn) {
+              single_turn_rate_.reset();
+              single_turn_unwrapped_deg_ = sample.angle_deg;
+            } else {
+              single_turn_unwrapped_deg_ += wrap_angle_deg(sample.angle_deg - last_single_deg_);
+            }
+            single_turn_rate_.add(sender_time_ns_, single_turn_unwrapped_deg_);
+          }
+          if (turn.settled_by_policy) {
+            turn_reset_unpublished_ = true;
+            rate_.reset();  // re-based like SET_ZERO: no slope across the jump
+          }
           last_single_deg_ = sample.angle_deg;
           last_valid_ns_ = now_ns;
           last_valid_sender_ns_ = sender_time_ns_;
@@ -304,11 +326,15 @@ void SensorPipeline::advance_sender_clock(const protocol::E2eResult& e2e, std::i
 }
 
 void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept {
-  protocol::Frame frame;
+  // Built in the output buffer's next slot (no copy of the 64-byte frame). When the buffer is
+  // full it is built all the same, so the counters and flags advance as before, but not sent.
+  const bool has_room = out.count < OutputBuffer::kCapacity;
+  protocol::Frame& frame = has_room ? out.frames[out.count] : unsent_angle_frame_;
   if (!roles_->prepare(MessageSlot::kAngleOut, frame)) return;
   frame.timestamp_ns = now_ns;
   const bool stale_now = angle_period_ns_ > 0 && stale(now_ns);
-  const bool turn_unknown = tracker_.turn_unknown();
+  const bool turn_unknown = tracker_.turn_unknown() || turn_reset_unpublished_;
+  turn_reset_unpublished_ = false;
   bool valid = have_valid_ && last_sample_valid_ && !turn_unknown && !stale_now;
   const auto payload = frame.payload();
   angle_saturated_ = roles_->write(Role::kAngle, have_valid_ ? last_angle_deg_ : 0.0, payload) ==
@@ -327,7 +353,10 @@ void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept
   roles_->write(Role::kInputError, input_error_.active(now_ns), payload);
   roles_->write(Role::kTurnUnknown, turn_unknown, payload);
   sealers_[static_cast<std::size_t>(MessageSlot::kAngleOut)].seal(payload);
-  if (out.push(frame)) ++counters_.sent;
+  if (has_room) {
+    ++out.count;
+    ++counters_.sent;
+  }
 }
 
 std::int64_t SensorPipeline::input_timeout_ns() const noexcept {
@@ -392,7 +421,10 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
       // A valid sample must be recent; not stale(), which also needs a published angle: after a
       // restart with TURN_UNKNOWN none was ever published, and SET_ZERO is what settles it.
       if (!last_sample_valid_ || now_ns - last_valid_ns_ > input_timeout_ns()) return CommandResult::kRefusedNoValidAngle;
-      if (std::fabs(last_rate_deg_s_) >= config_.set_zero_max_rate_deg_s) return CommandResult::kRefusedRateTooHigh;
+      // The shaft's rate: with the turn unknown ANGLE_RATE is 0, but the single-turn angle moves
+      // just the same (with the turn known both rates are the same motion).
+      const double shaft_rate_deg_s = tracker_.turn_unknown() ? single_turn_rate_.rate_deg_s() : last_rate_deg_s_;
+      if (std::fabs(shaft_rate_deg_s) >= config_.set_zero_max_rate_deg_s) return CommandResult::kRefusedRateTooHigh;
       if (tracker_.turn_unknown()) tracker_.rebase(last_single_deg_);
       zero_offset_deg_ = tracker_.state().angle_deg;
       last_angle_deg_ = 0.0;
@@ -582,6 +614,9 @@ void SensorPipeline::emit_params_page(std::int64_t now_ns, int page, OutputBuffe
 void SensorPipeline::adopt_runtime_state(const SensorPipeline& previous) noexcept {
   tracker_ = previous.tracker_;
   rate_ = previous.rate_;
+  single_turn_rate_ = previous.single_turn_rate_;
+  single_turn_unwrapped_deg_ = previous.single_turn_unwrapped_deg_;
+  turn_reset_unpublished_ = previous.turn_reset_unpublished_;
   zero_offset_deg_ = previous.zero_offset_deg_;
   have_valid_ = previous.have_valid_;
   last_sample_valid_ = previous.last_sample_valid_;

@@ -4,17 +4,14 @@
 
 namespace anglegw::gateway {
 
-double wrap_angle_deg(double angle_deg) {
-  double wrapped = std::fmod(angle_deg, 360.0);
-  if (wrapped <= -180.0) wrapped += 360.0;
-  if (wrapped > 180.0) wrapped -= 360.0;
-  return wrapped;
-}
-
 namespace {
 std::int64_t turn_of(double angle_deg) {
-  // The turn whose (−180°, 180°] window holds the angle.
-  return static_cast<std::int64_t>(std::ceil((angle_deg - 180.0) / 360.0));
+  // The turn whose (−180°, 180°] window holds the angle: ceil((angle − 180) / 360), taken by
+  // integer conversion because std::ceil is a libm call on baseline x86-64 (no SSE4.1). Exact for
+  // every quotient an int64 holds (beyond 2^52 a double is an integer already).
+  const double quotient = (angle_deg - 180.0) / 360.0;
+  const auto truncated = static_cast<std::int64_t>(quotient);  // toward zero
+  return static_cast<double>(truncated) < quotient ? truncated + 1 : truncated;
 }
 }  // namespace
 

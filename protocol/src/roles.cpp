@@ -1,10 +1,12 @@
 #include "anglegw/protocol/roles.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <initializer_list>
 #include <set>
 #include <string>
@@ -159,6 +161,16 @@ std::optional<double> physical(const BoundMessage& m, std::int32_t index,
   return d.physical.as_double();
 }
 
+// Physical value of a signal outside any multiplexer branch (no branch to check).
+std::optional<double> unmultiplexed_physical(const BoundMessage& m, std::int32_t index,
+                                             std::span<const std::uint8_t> payload) {
+  const dbc::DecodedSignal d = m.codec->decode_signal(payload, static_cast<std::size_t>(index));
+  if (!d.present) {
+    return std::nullopt;
+  }
+  return d.physical.as_double();
+}
+
 // Writes a physical value; out of range -> clamped and kSaturated.
 WriteStatus put(const BoundMessage& m, std::int32_t index, double value, std::span<std::uint8_t> payload) {
   const auto i = static_cast<std::size_t>(index);
@@ -169,6 +181,23 @@ WriteStatus put(const BoundMessage& m, std::int32_t index, double value, std::sp
   }
   if (r.status == dbc::EncodeStatus::kOutOfRange) {
     r = m.codec->encode_signal(i, v, payload, clamp_options());
+    return r.ok() ? WriteStatus::kSaturated : WriteStatus::kBadPayload;
+  }
+  if (r.status == dbc::EncodeStatus::kNotANumber) {
+    return WriteStatus::kNotANumber;
+  }
+  return WriteStatus::kBadPayload;
+}
+
+// The codec's raw bits for a physical value, as put() writes them: strict, else clamped (kSaturated).
+inline WriteStatus codec_raw_of(const BoundMessage& m, std::size_t index, double value, std::uint64_t& raw_bits) {
+  const auto v = dbc::EncodeValue::physical(value);
+  dbc::EncodeResult r = m.codec->to_raw(index, v, raw_bits, strict_options());
+  if (r.ok()) {
+    return WriteStatus::kOk;
+  }
+  if (r.status == dbc::EncodeStatus::kOutOfRange) {
+    r = m.codec->to_raw(index, v, raw_bits, clamp_options());
     return r.ok() ? WriteStatus::kSaturated : WriteStatus::kBadPayload;
   }
   if (r.status == dbc::EncodeStatus::kNotANumber) {
@@ -587,8 +616,132 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
     b.offset = cfg.offset;
     b.invert = cfg.invert;
     b.sign_negative = cfg.sign_negative;
+    const auto in_branch = [&m](std::int32_t index) {
+      return index >= 0 && m.message->signals[static_cast<std::size_t>(index)].multiplexer >= 0;
+    };
+    out.multiplexed_[static_cast<std::size_t>(r.role)] = in_branch(b.signal) || in_branch(b.aux);
+    out.compile_field_plan(r.role);
   }
   return out;
+}
+
+void ResolvedRoles::compile_field_plan(Role r) noexcept {
+  detail::FieldPlan& plan = plans_[static_cast<std::size_t>(r)];
+  plan = detail::FieldPlan{};
+  const BoundRole& b = role(r);
+  const BoundMessage* m = message(b.slot);
+  if (!b.bound() || m == nullptr || (b.kind != BindingKind::kDirect && b.kind != BindingKind::kMagnitude)) {
+    return;
+  }
+  const auto index = static_cast<std::size_t>(b.signal);
+  const dbc::Signal& signal = m->message->signals[index];
+  const std::size_t length = m->length;
+  const std::uint32_t first = signal.first_byte();
+  const std::uint32_t last = signal.last_byte();
+  if (signal.is_float() || signal.length == 0 || signal.length > 52 || last >= length || last - first >= 8) {
+    return;
+  }
+  detail::FieldPlan f;
+  f.big_endian = signal.byte_order == dbc::ByteOrder::kBigEndian;
+  f.is_signed = signal.is_signed;
+  f.length = static_cast<std::uint8_t>(signal.length);
+  f.mask = (std::uint64_t{1} << signal.length) - 1;
+  f.end = static_cast<std::uint8_t>(last + 1);
+  // The window stays inside the message and holds the signal's bytes.
+  f.window = static_cast<std::uint8_t>(length >= 8 ? std::min<std::size_t>(first, length - 8) : 0);
+  f.window_bytes = static_cast<std::uint8_t>(std::min<std::size_t>(8, length - f.window));
+  // DBC bit numbering: Intel start bit = the LSB; Motorola start bit = the MSB, counting down
+  // within a byte, then on into the next byte (contiguous in the big-endian window word).
+  const int start = static_cast<int>(signal.start_bit);
+  const int shift = f.big_endian ? 8 * (7 - (start / 8 - f.window)) + start % 8 - (f.length - 1)
+                                 : start - 8 * f.window;
+  if (shift < 0 || shift + f.length > 64) {
+    return;
+  }
+  f.shift = static_cast<std::uint8_t>(shift);
+  f.identity = signal.factor == 1.0 && signal.offset == 0.0;
+  f.factor = signal.factor;
+  f.offset = signal.offset;
+  // Integral scaling: the codec's exact integer result equals the double one while it stays
+  // within 2^53.
+  if (!f.identity && signal.integral_scaling() &&
+      std::ldexp(std::fabs(signal.factor), signal.length) + std::fabs(signal.offset) > 0x1p53) {
+    return;
+  }
+
+  // Reads: the codec and the plan agree on the all-zero, every single-bit and the all-one payload.
+  // Both extract raw values by a fixed map of payload bits, so the raw value agrees for every
+  // payload; the physical value is the codec's formula on it (and is compared here too).
+  using Payload = std::array<std::uint8_t, kMaxFdLength>;
+  const auto agrees = [&](const Payload& p) {
+    const auto bytes = std::span(p).first(length);
+    const dbc::DecodedSignal d = m->codec->decode_signal(bytes, index);
+    const std::int64_t codec_raw =
+        d.raw.kind == dbc::Value::Kind::kUint ? static_cast<std::int64_t>(d.raw.u) : d.raw.i;
+    return d.present && d.raw.kind != dbc::Value::Kind::kDouble && codec_raw == detail::plan_raw(f, bytes) &&
+           d.physical.as_double() == detail::plan_physical(f, bytes);
+  };
+  Payload probe{};
+  if (!agrees(probe)) {
+    return;
+  }
+  for (std::size_t bit = 0; bit < 8 * length; ++bit) {
+    probe[bit / 8] = static_cast<std::uint8_t>(1u << (bit % 8));
+    if (!agrees(probe)) {
+      return;
+    }
+    probe[bit / 8] = 0;
+  }
+  probe.fill(0xFF);
+  if (!agrees(probe)) {
+    return;
+  }
+  // Writes: the codec's store of raw bits and the plan's agree for each single raw bit into an
+  // all-zero payload (where each bit goes) and each single cleared bit into an all-one payload
+  // (which bits are cleared). Both are masked stores, so this covers every value and payload.
+  dbc::EncodeOptions raw_bits_as_given;
+  raw_bits_as_given.range = dbc::RangePolicy::kWrap;
+  raw_bits_as_given.check_physical_range = false;
+  for (unsigned bit = 0; bit < f.length; ++bit) {
+    for (const bool onto_ones : {false, true}) {
+      Payload by_codec{};
+      if (onto_ones) by_codec.fill(0xFF);
+      Payload by_plan = by_codec;
+      const std::uint64_t raw_bits = onto_ones ? f.mask & ~(std::uint64_t{1} << bit) : std::uint64_t{1} << bit;
+      const auto written = m->codec->encode_signal(index, dbc::EncodeValue::raw(dbc::Value::from_uint(raw_bits)),
+                                                   std::span(by_codec).first(length), raw_bits_as_given);
+      detail::plan_insert(f, std::span(by_plan).first(length), raw_bits);
+      if (!written.ok() || by_codec != by_plan) {
+        return;
+      }
+    }
+  }
+  if (b.flag) {
+    // The codec's write of 0 and 1 (strict, else clamped), kept with its status; the plan must
+    // reproduce it on the start values.
+    for (std::size_t value = 0; value < 2; ++value) {
+      const auto status = codec_raw_of(*m, index, static_cast<double>(value), f.flag_raw[value]);
+      if (status != WriteStatus::kOk && status != WriteStatus::kSaturated) {
+        return;
+      }
+      f.flag_status[value] = status;
+      Payload by_codec = m->start_payload;
+      Payload by_plan = m->start_payload;
+      put(*m, b.signal, static_cast<double>(value), std::span(by_codec).first(length));
+      detail::plan_insert(f, std::span(by_plan).first(length), f.flag_raw[value]);
+      if (by_codec != by_plan) {
+        return;
+      }
+    }
+  }
+  f.flag = b.flag;
+  f.invert = b.invert;
+  f.unmultiplexed = !multiplexed_[static_cast<std::size_t>(r)];
+  f.message_length = m->length;
+  f.gain = b.gain;
+  f.binding_offset = b.offset;
+  f.usable = true;
+  plan = f;
 }
 
 const BoundMessage* ResolvedRoles::message(MessageSlot slot) const noexcept {
@@ -605,13 +758,18 @@ const BoundMessage* ResolvedRoles::find(std::uint32_t id, bool extended) const n
   return nullptr;
 }
 
-std::optional<double> ResolvedRoles::read(Role r, std::span<const std::uint8_t> payload) const noexcept {
+std::optional<double> ResolvedRoles::read_general(Role r, std::span<const std::uint8_t> payload) const noexcept {
   const BoundRole& b = role(r);
   const BoundMessage* m = message(b.slot);
   if (!b.bound() || m == nullptr) {
     return std::nullopt;
   }
-  const auto primary = physical(*m, b.signal, payload);
+  // Compiled roles come here only for a payload too short to hold the signal: nullopt then, as
+  // from the codec.
+  const auto i = static_cast<std::size_t>(r);
+  const auto primary = plans_[i].readable() && payload.size() < plans_[i].end ? std::nullopt
+                       : multiplexed_[i] ? physical(*m, b.signal, payload)
+                                         : unmultiplexed_physical(*m, b.signal, payload);
   if (!primary) {
     return std::nullopt;
   }
@@ -662,7 +820,7 @@ bool ResolvedRoles::prepare(MessageSlot slot, Frame& frame) const noexcept {
   return true;
 }
 
-WriteStatus ResolvedRoles::write(Role r, double value, std::span<std::uint8_t> payload) const noexcept {
+WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::uint8_t> payload) const noexcept {
   const BoundRole& b = role(r);
   const BoundMessage* m = message(b.slot);
   if (!b.bound() || m == nullptr) {
@@ -674,11 +832,30 @@ WriteStatus ResolvedRoles::write(Role r, double value, std::span<std::uint8_t> p
   if (payload.size() < m->length) {
     return WriteStatus::kBadPayload;
   }
+  const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(r)];
   if (b.flag) {
-    return put(*m, b.signal, ((value != 0.0) != b.invert) ? 1.0 : 0.0, payload);
+    const std::size_t bit = ((value != 0.0) != b.invert) ? 1 : 0;
+    if (!plan.usable) {
+      return put(*m, b.signal, static_cast<double>(bit), payload);
+    }
+    detail::plan_insert(plan, payload, plan.flag_raw[bit]);
+    return plan.flag_status[bit];
   }
 
-  const double combined = ((b.invert ? -value : value) - b.offset) / b.gain;
+  // Without gain and offset (the usual binding) the value is the DBC's as it is: no division.
+  const double signed_value = b.invert ? -value : value;
+  const double combined =
+      b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
+  if (plan.usable) {  // kDirect or kMagnitude
+    std::uint64_t raw_bits = 0;
+    const WriteStatus status = codec_raw_of(*m, static_cast<std::size_t>(b.signal),
+                                            b.kind == BindingKind::kMagnitude ? std::fabs(combined) : combined,
+                                            raw_bits);
+    if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) {
+      detail::plan_insert(plan, payload, raw_bits);
+    }
+    return status;
+  }
   switch (b.kind) {
     case BindingKind::kDirect:
       return put(*m, b.signal, combined, payload);

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/pipeline.hpp"
@@ -166,9 +167,8 @@ TEST(Restart, ResetPolicyStartsAgainAtTurnZero) {
   b.run(simulator);
   const auto& out = b.angles[0];
   ASSERT_EQ(out.size(), 500u);
-  // As on a first start: turn 0, the angle in (−180°, 180°]: 978° − 3 × 360° = −102°.
-  // (turn_tracker.hpp promises the re-base "flagged once with TURN_UNKNOWN"; the pipeline does not
-  // publish that flag today — reported, not asserted.)
+  // As on a first start: turn 0, the angle in (−180°, 180°]: 978° − 3 × 360° = −102°. Frame 0 is
+  // the one that flags the re-base (ResetPolicyPublishesOneTurnUnknownFrameBeforeTheSettledAngle).
   for (std::size_t i = 1; i < out.size(); ++i) {
     ASSERT_FALSE(out[i].turn_unknown) << "frame " << i;
     ASSERT_TRUE(out[i].valid) << "frame " << i;
@@ -180,6 +180,107 @@ TEST(Restart, ResetPolicyStartsAgainAtTurnZero) {
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_EQ(stored->calibration.turn_count, 0);
   EXPECT_NEAR(stored->calibration.angle_deg, -102.0, 0.1);
+}
+
+// The number of ANGLE_OUT frames with TURN_UNKNOWN = 1, and the index of the first valid one.
+struct TurnUnknownFrames {
+  std::size_t count = 0;
+  std::size_t first_index = 0;
+  std::size_t first_valid_index = 0;
+};
+TurnUnknownFrames turn_unknown_frames(const std::vector<test::AngleOut>& out) {
+  TurnUnknownFrames frames;
+  frames.first_index = out.size();
+  frames.first_valid_index = out.size();
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (out[i].turn_unknown) {
+      if (frames.count++ == 0) frames.first_index = i;
+    }
+    if (out[i].valid && frames.first_valid_index == out.size()) frames.first_valid_index = i;
+  }
+  return frames;
+}
+
+TEST(Restart, ResetPolicyPublishesOneTurnUnknownFrameBeforeTheSettledAngle) {
+  test::TempDir dir;
+  run_gateway_a(dir);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, 53));  // 978°: turn unknown
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
+  GatewayHarness b(config);
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  const auto& out = b.angles[0];
+  ASSERT_EQ(out.size(), 500u);
+  // Exactly one frame tells consumers the turn was reset, and it comes before any valid angle.
+  const TurnUnknownFrames flagged = turn_unknown_frames(out);
+  EXPECT_EQ(flagged.count, 1u);
+  ASSERT_EQ(flagged.first_index, 0u) << "the frame of the re-base";
+  EXPECT_FALSE(out[0].valid) << "TURN_UNKNOWN = 1 is never valid";
+  EXPECT_EQ(out[0].rate_deg_s, 0.0);
+  EXPECT_EQ(flagged.first_valid_index, 1u) << "the settled angle is valid from the next frame";
+  for (std::size_t i = 1; i < out.size(); ++i) {
+    ASSERT_TRUE(out[i].valid) << "frame " << i;
+    ASSERT_NEAR(out[i].angle_deg, -102.0, 0.1) << "frame " << i;
+  }
+  EXPECT_EQ(b.crc_failures, 0);
+  EXPECT_EQ(b.counter_failures, 0);
+}
+
+TEST(Restart, ResetPolicyFlagsTheResetOnceInCyclicModeToo) {
+  // In cyclic mode the flag waits for the next cyclic ANGLE_OUT, however many inputs come first.
+  test::TempDir dir;
+  run_gateway_a(dir);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, 54));
+  GatewayConfig config = config_in(dir);
+  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
+  config.sensors[0].mode = OutputMode::kCyclic;
+  GatewayHarness b(config);
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  const auto& out = b.angles[0];
+  ASSERT_GE(out.size(), 45u) << "10 ms cycle over 0.5 s";
+  const TurnUnknownFrames flagged = turn_unknown_frames(out);
+  EXPECT_EQ(flagged.count, 1u);
+  ASSERT_LT(flagged.first_index, out.size());
+  EXPECT_FALSE(out[flagged.first_index].valid);
+  EXPECT_GT(flagged.first_valid_index, flagged.first_index) << "no valid angle before the reset is flagged";
+  for (std::size_t i = flagged.first_index + 1; i < out.size(); ++i) {
+    ASSERT_TRUE(out[i].valid) << "frame " << i;
+    ASSERT_NEAR(out[i].angle_deg, -102.0, 0.1) << "frame " << i;
+  }
+}
+
+TEST(Restart, SetZeroWhileTurningFastWithTheTurnUnknownIsRefused) {
+  // ANGLE_RATE is 0 while the turn is unknown; the guard must see the shaft turning all the same.
+  test::TempDir dir;
+  run_gateway_a(dir);
+  SimulatorConfig turning = rest_at(kSweepEndDeg + 150.0, kEpochB, 1.0, 55);  // turn unknown
+  turning.motion.kind = MotionKind::kConstantSpeed;
+  turning.motion.speed_deg_s = 90.0;  // far above the 5 °/s guard
+  auto simulator = make_simulator(turning);
+  GatewayHarness b(config_in(dir));
+  ASSERT_TRUE(b.ok());
+  SimFrame sim;
+  bool sent = false;
+  while (simulator.next(sim)) {
+    b.feed(sim.frame, sim.angle_deg);
+    if (!sent && sim.time_ns >= 500'000'000) {
+      b.feed(b.command(1, static_cast<int>(Command::kSetZero), 11, sim.frame.timestamp_ns + 100'000));
+      sent = true;
+    }
+  }
+  ASSERT_EQ(b.acks[0].size(), 1u);
+  EXPECT_EQ(b.acks[0][0].result, static_cast<int>(CommandResult::kRefusedRateTooHigh));
+  const auto& out = b.angles[0];
+  ASSERT_EQ(out.size(), 1000u);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    ASSERT_TRUE(out[i].turn_unknown) << "frame " << i << ": the refused SET_ZERO settled nothing";
+    ASSERT_FALSE(out[i].valid) << "frame " << i;
+    ASSERT_EQ(out[i].rate_deg_s, 0.0) << "frame " << i;
+  }
+  EXPECT_TRUE(b.gateway().pipelines()[0].turn_unknown());
+  EXPECT_EQ(b.gateway().pipelines()[0].persist_state().zero_offset_deg, 0.0);
 }
 
 TEST(Restart, ShutdownWithoutExplicitFlushStillContinues) {
@@ -257,11 +358,15 @@ TEST(Restart, FirstStartWithoutTurnStateTakesTheAngleInTurnZero) {
 struct GapRun {
   std::vector<test::AngleOut> before, after;
   bool unknown_at_end = false;
+  std::vector<GatewayHarness::Ack> acks;
+  std::size_t after_set_zero = 0;  // index in `after` of the first frame after the SET_ZERO
 };
 
 // Turns at 360 °/s for 1.47 s (to about 529°, turn 1), then `gap_s` without input, then the
-// wheel at rest `moved_deg` further. `policy` for the sensor.
-GapRun run_gap(double gap_s, double moved_deg, TurnUnknownPolicy policy = TurnUnknownPolicy::kHold) {
+// wheel at rest `moved_deg` further. `policy` for the sensor; SET_ZERO `set_zero_after_s` into the
+// rest when given.
+GapRun run_gap(double gap_s, double moved_deg, TurnUnknownPolicy policy = TurnUnknownPolicy::kHold,
+               std::optional<double> set_zero_after_s = std::nullopt) {
   test::TempDir dir;
   SimulatorConfig first;
   first.seed = 51;
@@ -287,7 +392,16 @@ GapRun run_gap(double gap_s, double moved_deg, TurnUnknownPolicy policy = TurnUn
   run.before = harness.angles[0];
   const auto gap_ns = static_cast<std::int64_t>(std::llround(gap_s * 1e6)) * 1000;
   auto sim2 = make_simulator(rest_at(last_truth + moved_deg, last_ns + gap_ns, 0.5, 52));
-  harness.run(sim2);
+  std::size_t set_zero_at = 0;
+  while (sim2.next(sim)) {
+    harness.feed(sim.frame, sim.angle_deg);
+    if (set_zero_after_s && set_zero_at == 0 && static_cast<double>(sim.time_ns) * 1e-9 >= *set_zero_after_s) {
+      harness.feed(harness.command(1, static_cast<int>(Command::kSetZero), 12, sim.frame.timestamp_ns + 100'000));
+      set_zero_at = harness.angles[0].size();
+    }
+  }
+  run.acks = harness.acks[0];
+  run.after_set_zero = set_zero_at - std::min(set_zero_at, run.before.size());
   run.after.assign(harness.angles[0].begin() + static_cast<std::ptrdiff_t>(run.before.size()), harness.angles[0].end());
   run.unknown_at_end = harness.gateway().pipelines()[0].turn_unknown();
   std::printf("gap %.3f s, moved %.1f° from %.3f°\n", gap_s, moved_deg, last_truth);
@@ -341,11 +455,35 @@ TEST(InputGap, ResetPolicyAfterALongGap) {
   const GapRun run = run_gap(0.3, 120.0, TurnUnknownPolicy::kReset);
   ASSERT_EQ(run.after.size(), 500u);
   EXPECT_FALSE(run.unknown_at_end);
+  // The re-base is flagged on its frame, once.
+  EXPECT_TRUE(run.after[0].turn_unknown);
+  EXPECT_FALSE(run.after[0].valid);
+  EXPECT_EQ(turn_unknown_frames(run.after).count, 1u);
   const double expected = wrap_angle_deg(run.after.back().truth_deg);  // turn 0 again
   for (std::size_t i = 1; i < run.after.size(); ++i) {
     ASSERT_TRUE(run.after[i].valid) << "frame " << i;
     ASSERT_NEAR(run.after[i].angle_deg, expected, 0.1) << "frame " << i;
   }
+}
+
+TEST(InputGap, SetZeroAtRestSettlesTheTurnLostAtSpeed) {
+  // Before the gap the wheel turned at 360 °/s; at rest after it, with the turn unknown, the rate
+  // guard must judge the rest, not the last rate from before the gap.
+  const GapRun run = run_gap(0.3, 120.0, TurnUnknownPolicy::kHold, 0.3);
+  ASSERT_EQ(run.after.size(), 500u);
+  ASSERT_EQ(run.acks.size(), 1u);
+  EXPECT_EQ(run.acks[0].result, static_cast<int>(CommandResult::kDone));
+  ASSERT_GT(run.after_set_zero, 250u);
+  for (std::size_t i = 0; i < run.after_set_zero; ++i) {
+    ASSERT_TRUE(run.after[i].turn_unknown) << "frame " << i;
+    ASSERT_FALSE(run.after[i].valid) << "frame " << i;
+  }
+  for (std::size_t i = run.after_set_zero; i < run.after.size(); ++i) {
+    ASSERT_FALSE(run.after[i].turn_unknown) << "frame " << i;
+    ASSERT_TRUE(run.after[i].valid) << "frame " << i;
+    ASSERT_NEAR(run.after[i].angle_deg, 0.0, 0.1) << "frame " << i;
+  }
+  EXPECT_FALSE(run.unknown_at_end);
 }
 
 }  // namespace

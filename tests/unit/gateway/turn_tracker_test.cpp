@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace anglegw::gateway {
 namespace {
 
@@ -11,6 +13,39 @@ TEST(TurnTracker, FirstStartTakesFirstAngleInHalfOpenTurn) {
   EXPECT_EQ(tracker.state().turn_count, 0);
   EXPECT_DOUBLE_EQ(wrap_angle_deg(-180.0), 180.0);
   EXPECT_DOUBLE_EQ(wrap_angle_deg(540.0), 180.0);
+}
+
+TEST(TurnTracker, WrapSkipsFmodOnlyWhereFmodChangesNothing) {
+  // The reference: the fmod-always form wrap_angle_deg had before its within-one-turn shortcut.
+  const auto reference = [](double angle_deg) {
+    double wrapped = std::fmod(angle_deg, 360.0);
+    if (wrapped <= -180.0) wrapped += 360.0;
+    if (wrapped > 180.0) wrapped -= 360.0;
+    return wrapped;
+  };
+  const double edges[] = {0.0, -0.0, 180.0, -180.0, 360.0, -360.0, 540.0, -540.0, 720.0, 1e9, -1e9};
+  for (double edge : edges) {
+    for (double value : {edge, std::nextafter(edge, 1e300), std::nextafter(edge, -1e300)}) {
+      EXPECT_EQ(wrap_angle_deg(value), reference(value)) << value;
+    }
+  }
+  for (double value = -1000.0; value <= 1000.0; value += 0.37) {
+    ASSERT_EQ(wrap_angle_deg(value), reference(value)) << value;
+  }
+  EXPECT_TRUE(std::isnan(wrap_angle_deg(std::nan(""))));
+}
+
+TEST(TurnTracker, TurnCountIsTheWindowOfTheAngleAtEveryEdge) {
+  // turn = ceil((angle − 180°) / 360°): (−180°, 180°] is turn 0, (180°, 540°] turn 1, ...
+  for (double edge = -3 * 360.0 - 180.0; edge <= 3 * 360.0 + 180.0; edge += 360.0) {
+    for (double angle : {edge, std::nextafter(edge, 1e300), std::nextafter(edge, -1e300), edge + 0.5, edge - 0.5}) {
+      TurnTracker tracker;
+      tracker.restore({0, angle});
+      tracker.update(wrap_angle_deg(angle));  // within ±90°: continues at `angle`
+      const auto expected = static_cast<std::int64_t>(std::ceil((tracker.state().angle_deg - 180.0) / 360.0));
+      EXPECT_EQ(tracker.state().turn_count, expected) << angle;
+    }
+  }
 }
 
 TEST(TurnTracker, UnwrapsAcrossTurnsBothWays) {

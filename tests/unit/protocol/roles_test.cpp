@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -421,6 +422,196 @@ TEST(roles, gain_offset_and_invert) {
   roles.write(Role::kAngleValid, true, p);
   EXPECT_EQ(decode_by_name(*roles.message(MessageSlot::kAngleOut)->codec, p, "ANGLE_VALID"), 0.0);
   EXPECT_EQ(roles.read(Role::kAngleValid, p), 1.0);
+}
+
+// Flags are written through field plans compiled at resolve(): byte for byte what the codec
+// writes (strict, else clamped and kSaturated), for Intel and Motorola flags of 1 to 3 bits, a
+// flag spanning two bytes, one whose range excludes 1, a short and an FD message, inverted or not.
+constexpr std::string_view kFlagDbc = R"(VERSION ""
+BU_: GW
+BO_ 256 FLAGS_OUT: 8 GW
+ SG_ VALID_MOTOROLA : 7|1@0+ (1,0) [0|1] "" GW
+ SG_ STATE_MOTOROLA : 13|3@0+ (1,0) [0|7] "" GW
+ SG_ SPANNING : 23|2@1+ (1,0) [0|3] "" GW
+ SG_ NEVER_ONE : 30|1@1+ (1,0) [0|0.5] "" GW
+ SG_ ANGLE : 32|20@1- (0.01,0) [-5000|5000] "deg" GW
+ SG_ RATE_MOTOROLA : 55|10@0- (0.5,-3) [-1000|1000] "deg/s" GW
+ SG_ LAST_BYTE : 56|1@1+ (1,0) [0|1] "" GW
+BO_ 257 SHORT_OUT: 3 GW
+ SG_ FLAG_A : 17|1@1+ (1,0) [0|1] "" GW
+ SG_ FLAG_B : 0|2@0+ (1,0) [0|3] "" GW
+BO_ 258 LONG_OUT: 16 GW
+ SG_ FLAG_FAR : 121|1@1+ (1,0) [0|1] "" GW
+BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","","","","","","","","","","","StandardCAN_FD","ExtendedCAN_FD";
+BA_DEF_DEF_ "VFrameFormat" "StandardCAN";
+BA_ "VFrameFormat" BO_ 258 14;
+)";
+
+// The codec's own write of a value, as roles.cpp's put() does it: strict, else clamped.
+WriteStatus codec_write(const dbc::MessageCodec& mc, std::size_t index, double value,
+                             std::span<std::uint8_t> payload) {
+  dbc::EncodeOptions strict;
+  strict.range = dbc::RangePolicy::kError;
+  const auto v = dbc::EncodeValue::physical(value);
+  const dbc::EncodeResult r = mc.encode_signal(index, v, payload, strict);
+  if (r.ok()) {
+    return WriteStatus::kOk;
+  }
+  EXPECT_EQ(r.status, dbc::EncodeStatus::kOutOfRange);
+  dbc::EncodeOptions clamp;
+  clamp.range = dbc::RangePolicy::kClamp;
+  EXPECT_TRUE(mc.encode_signal(index, v, payload, clamp).ok());
+  return WriteStatus::kSaturated;
+}
+
+TEST(roles, flag_writes_match_the_codec_byte_for_byte) {
+  auto db = dbc::parse_string(kFlagDbc);
+  ASSERT_TRUE(db) << db.error().to_string();
+  LoadedDbc custom;
+  custom.name = "flags.dbc";
+  custom.database = std::move(db).value();
+  custom.codec = std::make_unique<dbc::Codec>(custom.database);
+
+  struct Case {
+    std::string message;
+    MessageSlot slot;
+    std::vector<std::pair<Role, std::string>> flags;  // role -> signal
+  };
+  const std::vector<Case> cases{
+      {"FLAGS_OUT", MessageSlot::kAngleOut,
+       {{Role::kAngleValid, "VALID_MOTOROLA"},
+        {Role::kTurnUnknown, "STATE_MOTOROLA"},
+        {Role::kSignalFault, "SPANNING"},
+        {Role::kInputStale, "NEVER_ONE"},
+        {Role::kInputError, "LAST_BYTE"}}},
+      {"SHORT_OUT", MessageSlot::kAngleOut, {{Role::kAngleValid, "FLAG_A"}, {Role::kCalibrated, "FLAG_B"}}},
+      {"LONG_OUT", MessageSlot::kAngleOut, {{Role::kOnlineActive, "FLAG_FAR"}}},
+  };
+  std::mt19937 random(20261214);
+  for (const Case& c : cases) {
+    for (const bool invert : {false, true}) {
+      RoleMap map = default_role_map();
+      clear_slot_roles(map, c.slot);
+      map[c.slot] = MessageRoleConfig{};
+      map[c.slot].dbc = custom.name;
+      map[c.slot].message = c.message;
+      map[c.slot].algorithm = E2eAlgorithm::kNone;
+      for (const auto& [role, signal] : c.flags) {
+        map[role].signal = signal;
+        map[role].invert = invert;
+      }
+      const ResolvedRoles roles = resolve_or_fail(map, {shipped().source(), custom.source()});
+      const BoundMessage* bound = roles.message(c.slot);
+      ASSERT_NE(bound, nullptr);
+      ASSERT_EQ(bound->message->name, c.message);
+      for (const auto& [role, signal] : c.flags) {
+        EXPECT_TRUE(roles.compiled(role)) << c.message << "." << signal << " takes the codec path";
+      }
+      const std::size_t length = bound->length;
+      for (int trial = 0; trial < 200; ++trial) {
+        std::array<std::uint8_t, kMaxFdLength> by_roles{};
+        for (std::size_t i = 0; i < length; ++i) by_roles[i] = static_cast<std::uint8_t>(random());
+        if (trial == 0) std::fill_n(by_roles.begin(), length, std::uint8_t{0});
+        if (trial == 1) std::fill_n(by_roles.begin(), length, std::uint8_t{0xFF});
+        std::array<std::uint8_t, kMaxFdLength> by_codec = by_roles;
+        for (const auto& [role, signal] : c.flags) {
+          const bool value = (random() & 1u) != 0;
+          const auto index = static_cast<std::size_t>(bound->message->find_signal(signal));
+          const WriteStatus expected = codec_write(*bound->codec, index, (value != invert) ? 1.0 : 0.0,
+                                                        std::span(by_codec).first(length));
+          EXPECT_EQ(roles.write(role, value, std::span(by_roles).first(length)), expected)
+              << c.message << "." << signal << " = " << value << (invert ? " (inverted)" : "");
+          ASSERT_EQ(by_roles, by_codec) << c.message << "." << signal << " = " << value << ", trial " << trial;
+          if (expected == WriteStatus::kOk) {
+            EXPECT_EQ(roles.read(role, std::span(by_roles).first(length)), value ? 1.0 : 0.0)
+                << c.message << "." << signal;
+          }
+        }
+      }
+      // The checks before the pattern still apply.
+      std::array<std::uint8_t, kMaxFdLength> p{};
+      const Role first = c.flags.front().first;
+      EXPECT_EQ(roles.write(first, NAN, std::span(p).first(length)), WriteStatus::kNotANumber);
+      EXPECT_EQ(roles.write(first, true, std::span(p).first(length - 1)), WriteStatus::kBadPayload);
+      EXPECT_EQ(roles.write(Role::kAngleRate, true, std::span(p).first(length)), WriteStatus::kUnbound);
+    }
+  }
+  // The shipped ANGLE_OUT: TURN_UNKNOWN is bit 18, and only that bit moves.
+  std::array<std::uint8_t, 8> p{};
+  const ResolvedRoles roles = default_roles();
+  roles.prepare(MessageSlot::kAngleOut, p);
+  const std::array<std::uint8_t, 8> start = p;
+  EXPECT_EQ(roles.write(Role::kTurnUnknown, true, p), WriteStatus::kOk);
+  std::array<std::uint8_t, 8> expected = start;
+  expected[2] = static_cast<std::uint8_t>(expected[2] | 0x04);
+  EXPECT_EQ(p, expected);
+}
+
+TEST(roles, compiled_reads_and_writes_match_the_codec) {
+  auto db = dbc::parse_string(kFlagDbc);
+  ASSERT_TRUE(db) << db.error().to_string();
+  LoadedDbc custom;
+  custom.name = "flags.dbc";
+  custom.database = std::move(db).value();
+  custom.codec = std::make_unique<dbc::Codec>(custom.database);
+  for (const BindingKind kind : {BindingKind::kDirect, BindingKind::kMagnitude}) {
+    RoleMap map = default_role_map();
+    clear_slot_roles(map, MessageSlot::kAngleOut);
+    map[MessageSlot::kAngleOut] = MessageRoleConfig{};
+    map[MessageSlot::kAngleOut].dbc = custom.name;
+    map[MessageSlot::kAngleOut].message = "FLAGS_OUT";
+    map[MessageSlot::kAngleOut].algorithm = E2eAlgorithm::kNone;
+    map[Role::kAngle].signal = "ANGLE";
+    map[Role::kAngleRate].signal = "RATE_MOTOROLA";
+    map[Role::kAngleRate].kind = kind;
+    map[Role::kAngleRate].gain = -2.0;  // role = -2 * dbc + 1
+    map[Role::kAngleRate].offset = 1.0;
+    const ResolvedRoles roles = resolve_or_fail(map, {shipped().source(), custom.source()});
+    ASSERT_TRUE(roles.compiled(Role::kAngle));
+    ASSERT_TRUE(roles.compiled(Role::kAngleRate));
+    const BoundMessage* bound = roles.message(MessageSlot::kAngleOut);
+    ASSERT_NE(bound, nullptr);
+    const auto& mc = *bound->codec;
+    std::mt19937 random(1214);
+    std::uniform_real_distribution<double> angle(-6000.0, 6000.0);  // beyond the range too
+    std::uniform_real_distribution<double> rate(-600.0, 600.0);     // beyond the raw bits' range too
+    for (int trial = 0; trial < 2000; ++trial) {
+      std::array<std::uint8_t, 8> by_roles{};
+      for (auto& byte : by_roles) byte = static_cast<std::uint8_t>(random());
+      std::array<std::uint8_t, 8> by_codec = by_roles;
+      const double a = trial == 0 ? NAN : angle(random);
+      const double r = rate(random);
+      const double r_dbc = (r - 1.0) / -2.0;
+      EXPECT_EQ(roles.write(Role::kAngle, a, by_roles),
+                std::isnan(a) ? WriteStatus::kNotANumber
+                              : codec_write(mc, static_cast<std::size_t>(mc.message().find_signal("ANGLE")), a,
+                                                 by_codec));
+      EXPECT_EQ(roles.write(Role::kAngleRate, r, by_roles),
+                codec_write(mc, static_cast<std::size_t>(mc.message().find_signal("RATE_MOTOROLA")),
+                                 kind == BindingKind::kMagnitude ? std::fabs(r_dbc) : r_dbc, by_codec));
+      ASSERT_EQ(by_roles, by_codec) << "angle " << a << ", rate " << r;
+      // Reads: the codec's physical value through the binding, on random payloads as well.
+      for (auto& byte : by_codec) byte = static_cast<std::uint8_t>(random());
+      for (const auto& payload : {by_roles, by_codec}) {
+        EXPECT_EQ(roles.read(Role::kAngle, payload), decode_by_name(mc, payload, "ANGLE"));
+        EXPECT_EQ(roles.read(Role::kAngleRate, payload), -2.0 * decode_by_name(mc, payload, "RATE_MOTOROLA") + 1.0);
+      }
+    }
+    // A short payload holds no signal: nullopt, as the codec says.
+    const std::array<std::uint8_t, 8> full{};
+    EXPECT_FALSE(roles.read(Role::kAngle, std::span(full).first(6)));
+    EXPECT_TRUE(roles.read(Role::kAngle, std::span(full).first(7)));
+  }
+  // The shipped frame-path roles are all compiled; a float and a multiplexed page are not
+  // needed on it (their reads still check the branch).
+  const ResolvedRoles shipped_roles = default_roles();
+  for (Role role : {Role::kRawX, Role::kRawY, Role::kTemperature, Role::kSensorStatus, Role::kAngle,
+                    Role::kAngleRate, Role::kAngleValid, Role::kCalibrated, Role::kOnlineActive,
+                    Role::kSignalFault, Role::kInputStale, Role::kInputError, Role::kTurnUnknown,
+                    Role::kCommand, Role::kCommandSequence, Role::kAckResult}) {
+    EXPECT_TRUE(shipped_roles.compiled(role)) << to_string(role);
+  }
+  EXPECT_FALSE(shipped_roles.compiled(Role::kPhaseShift)) << "a float signal takes the codec";
 }
 
 // --- text specs ----------------------------------------------------------------------------

@@ -178,6 +178,16 @@ class SensorPipeline {
   // Angle state
   TurnTracker tracker_;
   RateEstimator rate_;
+  // While the turn is unknown there is no multi-turn angle, so rate_ stands still; SET_ZERO's rate
+  // guard then uses the rate of the single-turn angle (unwrapped frame to frame), fed only then.
+  RateEstimator single_turn_rate_;
+  double single_turn_unwrapped_deg_ = 0.0;
+  // The reset policy re-based the turn: the next ANGLE_OUT carries TURN_UNKNOWN = 1 (and
+  // ANGLE_VALID = 0) once, so receivers see the reset.
+  bool turn_reset_unpublished_ = false;
+  // emit_angle()'s frame when the output buffer is full: built and counted, not sent. A member, not
+  // a local, so the frame path does not zero 88 bytes per call for it.
+  protocol::Frame unsent_angle_frame_{};
   double zero_offset_deg_ = 0.0;
   bool have_valid_ = false;          // a valid angle was published since start
   bool last_sample_valid_ = false;   // the newest sensor frame was valid

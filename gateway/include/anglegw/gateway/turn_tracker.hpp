@@ -5,6 +5,7 @@
 //   when the new angle lies within ±90° of the stored angle; otherwise the turn is unknown and no
 //   angle is valid until set_zero() (or the reset policy) settles it. A wrong turn is never valid.
 
+#include <cmath>
 #include <cstdint>
 
 namespace anglegw::gateway {
@@ -54,7 +55,14 @@ class TurnTracker {
   std::int64_t turn_count_ = 0;
 };
 
-// (−180, 180]
-[[nodiscard]] double wrap_angle_deg(double angle_deg);
+// (−180, 180]. Inline: the frame path calls it several times per frame.
+[[nodiscard]] inline double wrap_angle_deg(double angle_deg) {
+  // fmod is exact, so within one turn it returns its argument: skip the libm call there (single-
+  // turn angles and their steps always are).
+  double wrapped = std::fabs(angle_deg) < 360.0 ? angle_deg : std::fmod(angle_deg, 360.0);
+  if (wrapped <= -180.0) wrapped += 360.0;
+  if (wrapped > 180.0) wrapped -= 360.0;
+  return wrapped;
+}
 
 }  // namespace anglegw::gateway

@@ -10,7 +10,9 @@
 //   ResolvedRoles    the map compiled against loaded DBCs (names -> signal indices, E2E configs
 //                    with the DataID attribute, start-value payload templates). Fails with a
 //                    message naming the role, message, signal and DBC when a name is missing.
-//                    read()/write() then go through the dbc codec without allocation.
+//                    read()/write() then run without allocation: through a per-role field plan
+//                    (see FieldPlan) where resolve() could compile and check one against the
+//                    codec, else through the dbc codec.
 //
 // A binding turns DBC physical values into the role's value:
 //   combined = primary                          (kDirect)
@@ -26,9 +28,13 @@
 //   roles.write(Role::kAngle, angle_deg, out.payload());           // WriteStatus (kSaturated ...)
 //   sealer.seal(out.payload());                                    // E2eSealer(roles.message(...)->e2e)
 
+#include <algorithm>
 #include <array>
+#include <bit>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <optional>
 #include <span>
 #include <string>
@@ -255,6 +261,89 @@ enum class WriteStatus : std::uint8_t {
 };
 [[nodiscard]] std::string_view to_string(WriteStatus status) noexcept;
 
+namespace detail {
+// A role's signal compiled for the frame path by ResolvedRoles::resolve(), which checks it against
+// the codec (every payload bit read, every raw bit written, the scaling) and leaves it unused
+// when anything differs: then the role goes through the codec. Reads become one 8-byte load,
+// shift, mask and scale, inline in the caller, instead of a codec call; writes take the raw value
+// from the codec's to_raw() (its rounding and range policy) and store it with one masked 8-byte
+// write; flags keep the raw values of 0 and 1, so writing one is just that store, inline too.
+struct FieldPlan {
+  bool usable = false;
+  bool big_endian = false;        // the window word's most significant byte is payload[window]
+  bool is_signed = false;
+  bool identity = false;          // physical = raw (factor 1, offset 0)
+  std::uint8_t window = 0;        // first payload byte of the 8-byte window
+  std::uint8_t window_bytes = 0;  // bytes of the window inside the message (1-8)
+  std::uint8_t end = 0;           // payload bytes a read needs (last byte of the signal + 1)
+  std::uint8_t shift = 0;         // of the raw value's least significant bit in the window word
+  std::uint8_t length = 0;        // bits, 1-52 (exact in a double)
+  std::uint64_t mask = 0;         // low `length` bits
+  double factor = 1.0;            // the DBC scaling
+  double offset = 0.0;
+  std::array<std::uint64_t, 2> flag_raw{};  // flags: the raw bits of 0 and of 1
+  std::array<WriteStatus, 2> flag_status{};
+  // The binding (BoundRole) and message, so the inline paths need nothing else.
+  bool flag = false;
+  bool invert = false;
+  bool unmultiplexed = false;  // reads need no multiplexer check
+  std::uint8_t message_length = 0;
+  double gain = 1.0;
+  double binding_offset = 0.0;
+  [[nodiscard]] bool readable() const noexcept { return usable && unmultiplexed; }
+};
+
+// The plan's window as a 64-bit word; bytes beyond a short payload read as 0. Callers hold
+// payload.size() >= end (reads) or >= message_length (writes), both beyond `window`.
+inline std::uint64_t plan_load(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
+  const std::uint8_t* bytes = payload.data() + f.window;
+  const std::size_t available = std::min<std::size_t>(f.window_bytes, payload.size() - f.window);
+  std::uint64_t word = 0;
+  if (available == 8) {
+    std::memcpy(&word, bytes, 8);
+    if (f.big_endian == (std::endian::native == std::endian::little)) word = __builtin_bswap64(word);
+    return word;
+  }
+  for (std::size_t k = 0; k < available; ++k) {
+    word |= std::uint64_t{bytes[k]} << (f.big_endian ? 56 - 8 * k : 8 * k);
+  }
+  return word;
+}
+
+inline void plan_store(const FieldPlan& f, std::span<std::uint8_t> payload, std::uint64_t word) noexcept {
+  std::uint8_t* bytes = payload.data() + f.window;
+  if (f.window_bytes == 8) {
+    if (f.big_endian == (std::endian::native == std::endian::little)) word = __builtin_bswap64(word);
+    std::memcpy(bytes, &word, 8);
+    return;
+  }
+  for (std::size_t k = 0; k < f.window_bytes; ++k) {
+    bytes[k] = static_cast<std::uint8_t>(word >> (f.big_endian ? 56 - 8 * k : 8 * k));
+  }
+}
+
+// Raw value, sign-extended for signed signals.
+inline std::int64_t plan_raw(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
+  const std::uint64_t bits = (plan_load(f, payload) >> f.shift) & f.mask;
+  if (!f.is_signed) return static_cast<std::int64_t>(bits);
+  const unsigned unused = 64u - f.length;
+  return static_cast<std::int64_t>(bits << unused) >> unused;
+}
+
+// The codec's physical value: raw, or double(raw) * factor + offset (one multiply, then one add).
+inline double plan_physical(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
+  const double raw = static_cast<double>(plan_raw(f, payload));
+  if (f.identity) return raw;
+  const double scaled = raw * f.factor;
+  return scaled + f.offset;
+}
+
+inline void plan_insert(const FieldPlan& f, std::span<std::uint8_t> payload, std::uint64_t raw_bits) noexcept {
+  const std::uint64_t field = f.mask << f.shift;
+  plan_store(f, payload, (plan_load(f, payload) & ~field) | ((raw_bits & f.mask) << f.shift));
+}
+}  // namespace detail
+
 class ResolvedRoles {
  public:
   // Compiles `map` against `sources` (the first is the default DBC). Every used slot must name an
@@ -272,28 +361,70 @@ class ResolvedRoles {
   [[nodiscard]] bool bound(Role r) const noexcept {
     return role(r).bound() && message(role(r).slot) != nullptr;
   }
+  // Whether the role's reads and writes take its compiled field plan (detail::FieldPlan) rather
+  // than the codec; for tests and benchmarks.
+  [[nodiscard]] bool compiled(Role r) const noexcept { return plans_[static_cast<std::size_t>(r)].usable; }
   // The slot an incoming frame belongs to, or nullptr.
   [[nodiscard]] const BoundMessage* find(std::uint32_t id, bool extended) const noexcept;
 
   // The role's value in `payload`; nullopt if unbound, the payload is too short, or the signal is
-  // outside the active multiplexer branch.
-  [[nodiscard]] std::optional<double> read(Role role, std::span<const std::uint8_t> payload) const noexcept;
+  // outside the active multiplexer branch. Compiled roles are read inline.
+  [[nodiscard]] std::optional<double> read(Role role, std::span<const std::uint8_t> payload) const noexcept {
+    double value = 0.0;
+    if (read(role, payload, value)) return value;
+    return std::nullopt;
+  }
+  // The same without std::optional, for the frame path: true and `value` set, or false (`value`
+  // untouched) where read() gives nullopt. (gcc builds an optional<double> that two paths produce
+  // in memory and reloads it whole: a store-forwarding stall per read.)
+  [[nodiscard]] bool read(Role role, std::span<const std::uint8_t> payload, double& value) const noexcept {
+    const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(role)];
+    if (plan.readable() && payload.size() >= plan.end) {
+      const double primary = detail::plan_physical(plan, payload);
+      if (plan.flag) {
+        value = ((primary != 0.0) != plan.invert) ? 1.0 : 0.0;
+      } else {
+        const double scaled = plan.gain * primary + plan.binding_offset;
+        value = plan.invert ? -scaled : scaled;
+      }
+      return true;
+    }
+    const std::optional<double> general = read_general(role, payload);
+    if (general) value = *general;
+    return general.has_value();
+  }
 
   // Fills `frame` (id, format, length, start-value payload) for the slot; false if unused.
   bool prepare(MessageSlot slot, Frame& frame) const noexcept;
   // Copies the start-value payload; returns the message length (0 if unused or `payload` too short).
   std::size_t prepare(MessageSlot slot, std::span<std::uint8_t> payload) const noexcept;
   // Writes the role's value into an encoded payload (other bits unchanged). Multiplexed
-  // messages: write the multiplexer role first.
-  WriteStatus write(Role role, double value, std::span<std::uint8_t> payload) const noexcept;
+  // messages: write the multiplexer role first. Compiled flags are written inline.
+  WriteStatus write(Role role, double value, std::span<std::uint8_t> payload) const noexcept {
+    const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(role)];
+    if (plan.usable && plan.flag && std::isfinite(value) && payload.size() >= plan.message_length) {
+      const std::size_t bit = ((value != 0.0) != plan.invert) ? 1 : 0;
+      detail::plan_insert(plan, payload, plan.flag_raw[bit]);
+      return plan.flag_status[bit];
+    }
+    return write_general(role, value, payload);
+  }
   WriteStatus write(Role role, bool value, std::span<std::uint8_t> payload) const noexcept {
     return write(role, value ? 1.0 : 0.0, payload);
   }
 
  private:
+  [[nodiscard]] std::optional<double> read_general(Role role, std::span<const std::uint8_t> payload) const noexcept;
+  WriteStatus write_general(Role role, double value, std::span<std::uint8_t> payload) const noexcept;
+  void compile_field_plan(Role role) noexcept;
+
   std::array<BoundMessage, kMessageSlotCount> messages_{};
   std::array<bool, kMessageSlotCount> used_{};
   std::array<BoundRole, kRoleCount> roles_{};
+  // Direct and magnitude bindings and flags; reads use it only outside multiplexer branches.
+  std::array<detail::FieldPlan, kRoleCount> plans_{};
+  // The role's signal or aux signal lies in a multiplexer branch: reads check the branch.
+  std::array<bool, kRoleCount> multiplexed_{};
 };
 
 // The E2E field of a one-byte signal (Intel or Motorola), or nullopt when it spans bytes or is
