@@ -178,16 +178,17 @@ void BM_EncodeBaseline(benchmark::State& state) {
 }
 BENCHMARK(BM_EncodeBaseline);
 
+// One steering frame's values (index 6, the counter, is set per iteration).
+std::array<EncodeValue, 8> steering_values() {
+  return {EncodeValue::physical(-123.4),           EncodeValue::physical(87.5),
+          EncodeValue::physical(Value::from_int(3)), EncodeValue::physical(1.23),
+          EncodeValue::physical(Value::from_int(1)), EncodeValue::physical(Value::from_int(0)),
+          EncodeValue::physical(Value::from_int(0)), EncodeValue::physical(Value::from_int(0xA5))};
+}
+
 void BM_Encode(benchmark::State& state) {
   const auto& s = steering();
-  std::array<EncodeValue, 8> in{EncodeValue::physical(-123.4),
-                                EncodeValue::physical(87.5),
-                                EncodeValue::physical(Value::from_int(3)),
-                                EncodeValue::physical(1.23),
-                                EncodeValue::physical(Value::from_int(1)),
-                                EncodeValue::physical(Value::from_int(0)),
-                                EncodeValue::physical(Value::from_int(0)),
-                                EncodeValue::physical(Value::from_int(0xA5))};
+  std::array<EncodeValue, 8> in = steering_values();
   std::array<std::uint8_t, 8> d{};
   std::int64_t counter = 0;
   for (auto _ : state) {
@@ -205,14 +206,7 @@ BENCHMARK(BM_Encode);
 // Signal by signal into an existing payload, as protocol/roles.cpp writes a frame.
 void BM_EncodeEachSignal(benchmark::State& state) {
   const auto& s = steering();
-  std::array<EncodeValue, 8> in{EncodeValue::physical(-123.4),
-                                EncodeValue::physical(87.5),
-                                EncodeValue::physical(Value::from_int(3)),
-                                EncodeValue::physical(1.23),
-                                EncodeValue::physical(Value::from_int(1)),
-                                EncodeValue::physical(Value::from_int(0)),
-                                EncodeValue::physical(Value::from_int(0)),
-                                EncodeValue::physical(Value::from_int(0xA5))};
+  std::array<EncodeValue, 8> in = steering_values();
   std::array<std::uint8_t, 8> d{};
   std::int64_t counter = 0;
   for (auto _ : state) {
