@@ -7,15 +7,17 @@
 //
 //   build/h-bench/bench/pipeline_bench [--benchmark_repetitions=5 --benchmark_min_time=0.5]
 //
-// BM_RolesReadSensorRaw and BM_RolesEncodeAngleOut time the role layer's part of process() alone
-// (the four reads of SENSOR_RAW; ANGLE_OUT's nine writes and its seal).
+// BM_RolesReadSensorRaw, BM_RolesEncodeAngleOut and BM_RolesComposeAngleOut time the role layer's
+// part of process() alone (the four reads of SENSOR_RAW; ANGLE_OUT's nine writes and its seal, role
+// by role and through ResolvedRoles::Composer as emit_angle() does).
 //
 // Input: 4000 simulator frames (shipped DBC, 1 kHz, a ±1.5-turn sine sweep with a 4 s period: one
 // whole period, so each lap ends where the next begins, and a multiple of 16 counter values),
 // replayed in a loop with timestamps advanced by 4 s per lap, so the gateway sees one continuous,
 // valid stream that crosses turns both ways and stays inside ANGLE's ±4194° (a constant speed, as
-// before, left that range after 12 laps: 97 % of the timed frames were saturated, invalid ones). The calibration store holds the simulator's
-// truth parameters at 25 °C (as tests/support/gateway_harness.hpp does).
+// before, left that range after 12 laps: 97 % of the timed frames were saturated, invalid ones).
+// The calibration store holds the simulator's truth parameters at 25 °C (as
+// tests/support/gateway_harness.hpp does).
 
 #include <benchmark/benchmark.h>
 
@@ -115,6 +117,26 @@ const Input& input() {
   return in;
 }
 
+// The input replayed lap after lap: each lap's timestamps shifted by the laps before it.
+class LapCursor {
+ public:
+  explicit LapCursor(const Input& in, std::int64_t first_lap = 0) : in_(in), shift_ns_(first_lap * in.lap_ns) {}
+  protocol::Frame next() {
+    protocol::Frame frame = in_.frames[index_];
+    frame.timestamp_ns += shift_ns_;
+    if (++index_ == in_.frames.size()) {
+      index_ = 0;
+      shift_ns_ += in_.lap_ns;
+    }
+    return frame;
+  }
+
+ private:
+  const Input& in_;
+  std::size_t index_ = 0;
+  std::int64_t shift_ns_;
+};
+
 // A temporary folder with the truth calibration store, removed at exit.
 struct Store {
   std::filesystem::path dir;
@@ -169,22 +191,15 @@ void BM_GatewayProcess(benchmark::State& state) {
   auto gw = make_gateway(online ? gateway::OnlineMethod::kRls : gateway::OnlineMethod::kOff);
   gateway::OutputBuffer out;
   // Warm-up: one lap (first frame, turn tracking, RLS coverage), outside the timing.
-  std::int64_t shift = 0;
   for (const auto& f : in.frames) {
     gw->process(f, out);
     out.clear();
   }
-  shift += in.lap_ns;
-  std::size_t i = 0;
+  LapCursor laps(in, 1);
   std::uint64_t sent = 0;
   const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
   for (auto _ : state) {
-    protocol::Frame frame = in.frames[i];
-    frame.timestamp_ns += shift;
-    if (++i == kFrames) {
-      i = 0;
-      shift += in.lap_ns;
-    }
+    const protocol::Frame frame = laps.next();
     if (extras)
       while (gw->next_deadline_ns() <= frame.timestamp_ns) gw->tick(gw->next_deadline_ns(), out);
     gw->process(frame, out);
@@ -261,7 +276,7 @@ void BM_RolesEncodeAngleOut(benchmark::State& state) {
   std::uint32_t flags = 0;
   const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
   for (auto _ : state) {
-    angle += 0.09;
+    angle = angle < 720.0 ? angle + 0.09 : -720.0;  // within ANGLE's range: no saturation path
     ++flags;
     roles.prepare(protocol::MessageSlot::kAngleOut, frame);
     const auto payload = frame.payload();
@@ -282,6 +297,39 @@ void BM_RolesEncodeAngleOut(benchmark::State& state) {
   report_allocations(state, before);
 }
 BENCHMARK(BM_RolesEncodeAngleOut);
+
+// The same frame through ResolvedRoles::Composer, as emit_angle() builds it.
+void BM_RolesComposeAngleOut(benchmark::State& state) {
+  const protocol::ResolvedRoles& roles = *shipped_roles().roles;
+  protocol::E2eSealer sealer(roles.message(protocol::MessageSlot::kAngleOut)->e2e);
+  protocol::Frame frame;
+  double angle = -720.0;
+  std::uint32_t flags = 0;
+  const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
+  for (auto _ : state) {
+    angle = angle < 720.0 ? angle + 0.09 : -720.0;  // within ANGLE's range: no saturation path
+    ++flags;
+    roles.prepare(protocol::MessageSlot::kAngleOut, frame);
+    const auto payload = frame.payload();
+    using protocol::Role;
+    protocol::ResolvedRoles::Composer composer(roles, payload);
+    composer.write(Role::kAngle, angle);
+    composer.write(Role::kAngleRate, 90.0);
+    composer.write(Role::kAngleValid, (flags & 1u) != 0);
+    composer.write(Role::kCalibrated, true);
+    composer.write(Role::kOnlineActive, (flags & 2u) != 0);
+    composer.write(Role::kSignalFault, false);
+    composer.write(Role::kInputStale, false);
+    composer.write(Role::kInputError, (flags & 4u) != 0);
+    composer.write(Role::kTurnUnknown, false);
+    composer.finish();
+    sealer.seal(payload);
+    benchmark::DoNotOptimize(frame.data.data());
+    benchmark::ClobberMemory();
+  }
+  report_allocations(state, before);
+}
+BENCHMARK(BM_RolesComposeAngleOut);
 
 // ---------------------------------------------------------------------------------------------
 // Baseline: the same frame by hand. Decode (Intel little-endian fields of SENSOR_RAW), CRC check,
@@ -364,16 +412,10 @@ void BM_HandBaseline(benchmark::State& state) {
   s.data_id_in = in.sensor_data_id;
   s.data_id_out = 0x42;
   protocol::Frame out;
-  std::size_t i = 0;
-  std::int64_t shift = 0;
+  LapCursor laps(in);
   const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
   for (auto _ : state) {
-    protocol::Frame frame = in.frames[i];
-    frame.timestamp_ns += shift;
-    if (++i == kFrames) {
-      i = 0;
-      shift += in.lap_ns;
-    }
+    const protocol::Frame frame = laps.next();
     hand_pipeline(frame, s, out);
     benchmark::DoNotOptimize(out.data.data());
     benchmark::ClobberMemory();

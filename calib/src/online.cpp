@@ -173,9 +173,29 @@ RlsConicEstimator::RlsConicEstimator(const CalibrationSet& base, const RlsOption
 
 void RlsConicEstimator::reset() noexcept {
   for (Sector& s : sectors_) s = Sector{};
+  fresh_sectors_ = 0;
   last_sector_ = kMaxSectors;
   t_n_ = 0;
   t_sum_ = 0.0;
+}
+
+void RlsConicEstimator::count_fresh_sectors() noexcept {
+  fresh_sectors_ = 0;
+  for (std::size_t i = 0; i < options_.sectors; ++i) fresh_sectors_ += sectors_[i].fresh ? 1 : 0;
+}
+
+void RlsConicEstimator::refresh_sector_map(double temperature_c) noexcept {
+  if (sector_map_.current && sector_map_.temperature_c == temperature_c) return;
+  const SensorParams p = active(base_, base_count_, temperature_c, state_);
+  const double dphi = wrap_deg(p.phase_shift_deg()) * kRadPerDeg;
+  sector_map_.offset_x = p.offset_x;
+  sector_map_.offset_y = p.offset_y;
+  sector_map_.inv_amplitude_x = 1.0 / p.amplitude_x;
+  sector_map_.inv_amplitude_y = 1.0 / p.amplitude_y;
+  sector_map_.tan_shift = std::tan(dphi);
+  sector_map_.inv_cos_shift = 1.0 / std::cos(dphi);
+  sector_map_.temperature_c = temperature_c;
+  sector_map_.current = true;
 }
 
 SensorParams RlsConicEstimator::params() const noexcept {
@@ -201,10 +221,10 @@ OnlineUpdate RlsConicEstimator::add(double x, double y, double temperature_c) no
   ++t_n_;
 
   // Sector from the corrected angle with the active parameters.
-  const SensorParams p = params();
-  const double dphi = wrap_deg(p.phase_shift_deg()) * kRadPerDeg;
-  const double x1 = (x - p.offset_x) / p.amplitude_x, y1 = (y - p.offset_y) / p.amplitude_y;
-  const double x3 = (x1 - std::sin(dphi) * y1) / std::cos(dphi);
+  refresh_sector_map(t);
+  const SectorMap& map = sector_map_;
+  const double x1 = (x - map.offset_x) * map.inv_amplitude_x, y1 = (y - map.offset_y) * map.inv_amplitude_y;
+  const double x3 = x1 * map.inv_cos_shift - y1 * map.tan_shift;
   const double psi = fast_atan2(y1, x3);
   const std::size_t ns = options_.sectors;
   std::size_t k = static_cast<std::size_t>((psi + kPi) / (2.0 * kPi) * static_cast<double>(ns));
@@ -234,16 +254,19 @@ OnlineUpdate RlsConicEstimator::add(double x, double y, double temperature_c) no
   for (std::size_t i = 0; i < 5; ++i) s.h[i] += h[i];
   s.w += 1.0;
   ++s.n;
-  if (s.n >= options_.min_samples_per_sector) s.fresh = true;
+  if (!s.fresh && s.n >= options_.min_samples_per_sector) {
+    s.fresh = true;
+    ++fresh_sectors_;
+  }
 
-  std::size_t fresh = 0;
-  for (std::size_t i = 0; i < ns; ++i) fresh += sectors_[i].fresh ? 1 : 0;
-  u.coverage_deg = 360.0 * static_cast<double>(fresh) / static_cast<double>(ns);
+  u.coverage_deg = 360.0 * static_cast<double>(fresh_sectors_) / static_cast<double>(ns);
   if (u.coverage_deg + 1e-9 < options_.min_update_coverage_deg) {
     if (u.status != CalibStatus::kTemperatureUnstable) u.status = CalibStatus::kPending;
     return u;
   }
   const OnlineUpdate r = try_update();
+  count_fresh_sectors();
+  if (r.updated) sector_map_.current = false;  // the state moved: the sector map follows
   u.status = r.status;
   u.updated = r.updated;
   u.quality = r.quality;

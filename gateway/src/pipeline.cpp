@@ -37,8 +37,7 @@ SensorPipeline::SensorPipeline(const SensorConfig& config, const protocol::Resol
       roles_(&roles),
       input_error_(static_cast<std::int64_t>(config.input_error_hold_ms * 1e6)),
       tracker_(config.turn_unknown_policy),
-      rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)),
-      single_turn_rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)) {}
+      shaft_rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)) {}
 
 Result<SensorPipeline, std::string> SensorPipeline::create(const SensorConfig& config,
                                                            const protocol::ResolvedRoles& roles,
@@ -201,92 +200,95 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
 
   if (e2e.accepted()) {
     advance_sender_clock(e2e, now_ns);
-    // The bool form of read(): no std::optional on the frame path (see roles.hpp).
-    const auto payload = frame.payload();
-    double x = 0.0, y = 0.0, status = 0.0;
-    const bool has_x = roles_->read(Role::kRawX, payload, x);
-    const bool has_y = roles_->read(Role::kRawY, payload, y);
-    const bool has_xy = has_x && has_y;
-    (void)roles_->read(Role::kTemperature, payload, temperature_c_);  // kept when absent
-    const bool has_status = roles_->read(Role::kSensorStatus, payload, status);
-    if (has_xy) {
-      unchanged_frames_ = (x == last_x_ && y == last_y_) ? unchanged_frames_ + 1 : 0;
-      last_x_ = x;
-      last_y_ = y;
-    }
-    if (!has_xy) {
-      signal_fault_ = true;
-    } else if (config_.stuck_frames > 0 && unchanged_frames_ >= config_.stuck_frames) {
-      signal_fault_ = true;
-      ++counters_.stuck_faults;
-    } else if (has_status && status != 0.0) {
-      signal_fault_ = true;
-      ++counters_.status_faults;
-    } else if (!ensure_corrector(x, y)) {
-      signal_fault_ = true;
-      ++counters_.radius_faults;
+    Sample sample;
+    if (check_sample(frame.payload(), now_ns, sample)) {
+      use_sample(sample, now_ns);
     } else {
-      const calib::AngleSample sample = corrector_->apply(x, y, temperature_c_);
-      if (!sample.ok()) {
-        signal_fault_ = true;
-        ++counters_.radius_faults;
-      } else {
-        // Plausibility: no faster than max_rate since the last valid frame. After a gap too long
-        // to judge, continuity is re-checked by the turn tracker instead.
-        // The step limit takes the longer of the sender's and the receiver's view of the gap, so
-        // neither bunched receive times nor a mis-declared cycle raise a false fault.
-        const double gap_s = static_cast<double>(std::max(sender_time_ns_ - last_valid_sender_ns_,
-                                                          now_ns - last_valid_ns_)) * 1e-9;
-        const bool gap_beyond_half_turn = gap_s * config_.max_rate_deg_s > 180.0;
-        const bool long_gap = !have_valid_ || gap_beyond_half_turn;
-        if (have_valid_ && long_gap) tracker_.mark_gap();
-        if (!long_gap) {
-          const double step = std::fabs(wrap_angle_deg(sample.angle_deg - last_single_deg_));
-          if (step > config_.max_rate_deg_s * gap_s + config_.step_tolerance_deg) {
-            signal_fault_ = true;
-            ++counters_.step_faults;
-          }
-        }
-        if (!signal_fault_) {
-          online_add(x, y, temperature_c_);
-          const bool turn_was_unknown = tracker_.turn_unknown();
-          const TurnTracker::Update turn = tracker_.update(sample.angle_deg);
-          if (turn.turn_unknown && !turn.settled_by_policy) {
-            // A fresh single-turn trajectory when the turn has just become unknown, or after a gap
-            // too long to unwrap across (have_valid_ stays false while unknown: not long_gap).
-            if (!turn_was_unknown || gap_beyond_half_turn) {
-              single_turn_rate_.reset();
-              single_turn_unwrapped_deg_ = sample.angle_deg;
-            } else {
-              single_turn_unwrapped_deg_ += wrap_angle_deg(sample.angle_deg - last_single_deg_);
-            }
-            single_turn_rate_.add(sender_time_ns_, single_turn_unwrapped_deg_);
-          }
-          if (turn.settled_by_policy) {
-            turn_reset_unpublished_ = true;
-            rate_.reset();  // re-based like SET_ZERO: no slope across the jump
-          }
-          last_single_deg_ = sample.angle_deg;
-          last_valid_ns_ = now_ns;
-          last_valid_sender_ns_ = sender_time_ns_;
-          last_sample_valid_ = true;
-          if (!turn.turn_unknown || turn.settled_by_policy) {
-            last_angle_deg_ = turn.angle_deg - zero_offset_deg_;
-            last_rate_deg_s_ = rate_.add(sender_time_ns_, last_angle_deg_);
-            have_valid_ = true;
-          }
-          if (turn.turn_changed || turn.settled_by_policy ||
-              std::fabs(tracker_.state().angle_deg - last_persisted_angle_deg_) > kPersistAngleStepDeg) {
-            mark_persist(true);
-          }
-          ++counters_.used;
-        }
-      }
+      signal_fault_ = true;
+      ++counters_.signal_faults;
     }
-    if (signal_fault_) ++counters_.signal_faults;
   }
   if (was_stale_) was_stale_ = false;
   if (angle_period_ns_ == 0) emit_angle(now_ns, out);
+}
+
+bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, std::int64_t now_ns, Sample& sample) noexcept {
+  // The bool form of read(): no std::optional on the frame path (see roles.hpp).
+  double status = 0.0;
+  const bool has_x = roles_->read(Role::kRawX, payload, sample.x);
+  const bool has_y = roles_->read(Role::kRawY, payload, sample.y);
+  (void)roles_->read(Role::kTemperature, payload, temperature_c_);  // kept when absent
+  const bool has_status = roles_->read(Role::kSensorStatus, payload, status);
+  if (!has_x || !has_y) return false;
+  unchanged_frames_ = (sample.x == last_x_ && sample.y == last_y_) ? unchanged_frames_ + 1 : 0;
+  last_x_ = sample.x;
+  last_y_ = sample.y;
+  if (config_.stuck_frames > 0 && unchanged_frames_ >= config_.stuck_frames) {
+    ++counters_.stuck_faults;
+    return false;
+  }
+  if (has_status && status != 0.0) {
+    ++counters_.status_faults;
+    return false;
+  }
+  if (!ensure_corrector(sample.x, sample.y)) {
+    ++counters_.radius_faults;
+    return false;
+  }
+  sample.angle = corrector_->apply(sample.x, sample.y, temperature_c_);
+  if (!sample.angle.ok()) {
+    ++counters_.radius_faults;
+    return false;
+  }
+  // Plausibility: no faster than max_rate since the last valid frame. After a gap too long to
+  // judge, continuity is re-checked by the turn tracker instead. The step limit takes the longer of
+  // the sender's and the receiver's view of the gap, so neither bunched receive times nor a
+  // mis-declared cycle raise a false fault.
+  const double gap_s =
+      static_cast<double>(std::max(sender_time_ns_ - last_valid_sender_ns_, now_ns - last_valid_ns_)) * 1e-9;
+  sample.gap_beyond_half_turn = gap_s * config_.max_rate_deg_s > 180.0;
+  const bool long_gap = !have_valid_ || sample.gap_beyond_half_turn;
+  if (have_valid_ && long_gap) tracker_.mark_gap();
+  if (!long_gap) {
+    const double step = std::fabs(wrap_angle_deg(sample.angle.angle_deg - last_single_deg_));
+    if (step > config_.max_rate_deg_s * gap_s + config_.step_tolerance_deg) {
+      ++counters_.step_faults;
+      return false;
+    }
+  }
+  return true;
+}
+
+void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns) noexcept {
+  const double single_deg = sample.angle.angle_deg;
+  online_add(sample.x, sample.y, temperature_c_);
+  const TurnTracker::Update turn = tracker_.update(single_deg);
+  // The shaft's rate, from the single-turn angle unwrapped frame to frame: it runs whether the turn
+  // is known or not, and zero changes and turn re-bases do not move it. A gap too long to unwrap
+  // across starts it again.
+  if (!shaft_tracked_ || sample.gap_beyond_half_turn) {
+    shaft_rate_.reset();
+    shaft_unwrapped_deg_ = single_deg;
+    shaft_tracked_ = true;
+  } else {
+    shaft_unwrapped_deg_ += wrap_angle_deg(single_deg - last_single_deg_);
+  }
+  const double shaft_rate_deg_s = shaft_rate_.add(sender_time_ns_, shaft_unwrapped_deg_);
+  if (turn.settled_by_policy) turn_reset_unpublished_ = true;
+  last_single_deg_ = single_deg;
+  last_valid_ns_ = now_ns;
+  last_valid_sender_ns_ = sender_time_ns_;
+  last_sample_valid_ = true;
+  if (!turn.turn_unknown || turn.settled_by_policy) {
+    last_angle_deg_ = turn.angle_deg - zero_offset_deg_;
+    last_rate_deg_s_ = shaft_rate_deg_s;
+    have_valid_ = true;
+  }
+  if (turn.turn_changed || turn.settled_by_policy ||
+      std::fabs(tracker_.state().angle_deg - last_persisted_angle_deg_) > kPersistAngleStepDeg) {
+    mark_persist(true);
+  }
+  ++counters_.used;
 }
 
 void SensorPipeline::advance_sender_clock(const protocol::E2eResult& e2e, std::int64_t now_ns) noexcept {
@@ -337,21 +339,23 @@ void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept
   turn_reset_unpublished_ = false;
   bool valid = have_valid_ && last_sample_valid_ && !turn_unknown && !stale_now;
   const auto payload = frame.payload();
-  angle_saturated_ = roles_->write(Role::kAngle, have_valid_ ? last_angle_deg_ : 0.0, payload) ==
+  protocol::ResolvedRoles::Composer composer(*roles_, payload);
+  angle_saturated_ = composer.write(Role::kAngle, have_valid_ ? last_angle_deg_ : 0.0) ==
                      protocol::WriteStatus::kSaturated;
   if (angle_saturated_) {
     valid = false;
     ++counters_.saturated;
   }
   const double rate = have_valid_ && valid ? last_rate_deg_s_ : 0.0;
-  roles_->write(Role::kAngleRate, rate, payload);
-  roles_->write(Role::kAngleValid, valid, payload);
-  roles_->write(Role::kCalibrated, calibrated(), payload);
-  roles_->write(Role::kOnlineActive, corrector_ && corrector_->online().valid && (rls_ || minmax_), payload);
-  roles_->write(Role::kSignalFault, signal_fault_, payload);
-  roles_->write(Role::kInputStale, stale_now, payload);
-  roles_->write(Role::kInputError, input_error_.active(now_ns), payload);
-  roles_->write(Role::kTurnUnknown, turn_unknown, payload);
+  composer.write(Role::kAngleRate, rate);
+  composer.write(Role::kAngleValid, valid);
+  composer.write(Role::kCalibrated, calibrated());
+  composer.write(Role::kOnlineActive, corrector_ && corrector_->online().valid && (rls_ || minmax_));
+  composer.write(Role::kSignalFault, signal_fault_);
+  composer.write(Role::kInputStale, stale_now);
+  composer.write(Role::kInputError, input_error_.active(now_ns));
+  composer.write(Role::kTurnUnknown, turn_unknown);
+  composer.finish();
   sealers_[static_cast<std::size_t>(MessageSlot::kAngleOut)].seal(payload);
   if (has_room) {
     ++out.count;
@@ -421,15 +425,14 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
       // A valid sample must be recent; not stale(), which also needs a published angle: after a
       // restart with TURN_UNKNOWN none was ever published, and SET_ZERO is what settles it.
       if (!last_sample_valid_ || now_ns - last_valid_ns_ > input_timeout_ns()) return CommandResult::kRefusedNoValidAngle;
-      // The shaft's rate: with the turn unknown ANGLE_RATE is 0, but the single-turn angle moves
-      // just the same (with the turn known both rates are the same motion).
-      const double shaft_rate_deg_s = tracker_.turn_unknown() ? single_turn_rate_.rate_deg_s() : last_rate_deg_s_;
-      if (std::fabs(shaft_rate_deg_s) >= config_.set_zero_max_rate_deg_s) return CommandResult::kRefusedRateTooHigh;
+      // The shaft's rate, not ANGLE_RATE: that is 0 while the turn is unknown.
+      if (std::fabs(shaft_rate_.rate_deg_s()) >= config_.set_zero_max_rate_deg_s) {
+        return CommandResult::kRefusedRateTooHigh;
+      }
       if (tracker_.turn_unknown()) tracker_.rebase(last_single_deg_);
       zero_offset_deg_ = tracker_.state().angle_deg;
       last_angle_deg_ = 0.0;
-      rate_.reset();
-      last_rate_deg_s_ = 0.0;
+      last_rate_deg_s_ = shaft_rate_.rate_deg_s();
       have_valid_ = true;
       params_changed_ = true;
       mark_persist(true);
@@ -438,7 +441,6 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
     case Command::kClearZero:
       last_angle_deg_ += zero_offset_deg_;
       zero_offset_deg_ = 0.0;
-      rate_.reset();
       params_changed_ = true;
       mark_persist(true);
       return CommandResult::kDone;
@@ -613,9 +615,9 @@ void SensorPipeline::emit_params_page(std::int64_t now_ns, int page, OutputBuffe
 
 void SensorPipeline::adopt_runtime_state(const SensorPipeline& previous) noexcept {
   tracker_ = previous.tracker_;
-  rate_ = previous.rate_;
-  single_turn_rate_ = previous.single_turn_rate_;
-  single_turn_unwrapped_deg_ = previous.single_turn_unwrapped_deg_;
+  shaft_rate_ = previous.shaft_rate_;
+  shaft_unwrapped_deg_ = previous.shaft_unwrapped_deg_;
+  shaft_tracked_ = previous.shaft_tracked_;
   turn_reset_unpublished_ = previous.turn_reset_unpublished_;
   zero_offset_deg_ = previous.zero_offset_deg_;
   have_valid_ = previous.have_valid_;

@@ -20,6 +20,27 @@ std::uint8_t crc8(const Crc8Spec& spec, std::span<const std::uint8_t> bytes) noe
   return crc.value();
 }
 
+std::uint8_t crc8_skip_then_id(const Crc8Spec& spec, std::span<const std::uint8_t> payload, std::size_t skip,
+                               bool append, std::uint8_t data_id) noexcept {
+  const std::size_t count = payload.size() - (skip < payload.size() ? 1 : 0) + (append ? 1 : 0);
+  if (spec.powers != nullptr && count > 0 && count <= kCrc8SliceBytes) {
+    const Crc8PowerTables& powers = *spec.powers;
+    unsigned reg = powers[count - 1][spec.init];
+    std::size_t remaining = count;
+    for (std::size_t i = 0; i < payload.size(); ++i) {
+      if (i != skip) reg ^= powers[--remaining][payload[i]];
+    }
+    if (append) reg ^= powers[0][data_id];
+    return static_cast<std::uint8_t>(reg ^ spec.xorout);
+  }
+  Crc8 crc(spec);
+  for (std::size_t i = 0; i < payload.size(); ++i) {
+    if (i != skip) crc.update(payload[i]);
+  }
+  if (append) crc.update(data_id);
+  return crc.value();
+}
+
 std::uint8_t crc8_h2f(std::span<const std::uint8_t> bytes) noexcept {
   return crc8(kCrc8H2f, bytes);
 }

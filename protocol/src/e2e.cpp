@@ -8,38 +8,25 @@ namespace anglegw::protocol {
 
 namespace {
 
-// CRC over every byte except the checksum byte, in ascending order, then (optionally) a data id.
-std::uint8_t crc_skip_then_id(const Crc8Spec& spec, std::span<const std::uint8_t> payload, std::size_t skip,
-                              bool append, std::uint8_t data_id) noexcept {
-  Crc8 crc(spec);
-  for (std::size_t i = 0; i < payload.size(); ++i) {
-    if (i != skip) {
-      crc.update(payload[i]);
-    }
-  }
-  if (append) {
-    crc.update(data_id);
-  }
-  return crc.value();
-}
-
 std::uint8_t checksum_none(const E2eConfig& /*config*/, std::span<const std::uint8_t> /*payload*/) noexcept {
   return 0;
 }
 
+// The CRCs run over every byte except the checksum byte, in ascending order, then (optionally) a
+// data id.
 std::uint8_t checksum_crc8h2f(const E2eConfig& config, std::span<const std::uint8_t> payload) noexcept {
-  return crc_skip_then_id(kCrc8H2f, payload, config.checksum.byte, config.append_data_id, config.data_id);
+  return crc8_skip_then_id(kCrc8H2f, payload, config.checksum.byte, config.append_data_id, config.data_id);
 }
 
 std::uint8_t checksum_autosar_p2(const E2eConfig& config, std::span<const std::uint8_t> payload) noexcept {
   const std::uint8_t counter = config.counter.present() ? config.counter.read(payload) : 0;
-  return crc_skip_then_id(kCrc8H2f, payload, config.checksum.byte, true,
-                          config.data_id_list[counter & 0x0Fu]);
+  return crc8_skip_then_id(kCrc8H2f, payload, config.checksum.byte, true,
+                           config.data_id_list[counter & 0x0Fu]);
 }
 
 std::uint8_t checksum_sae_j1850(const E2eConfig& config, std::span<const std::uint8_t> payload) noexcept {
-  return crc_skip_then_id(kCrc8SaeJ1850, payload, config.checksum.byte, config.append_data_id,
-                          config.data_id);
+  return crc8_skip_then_id(kCrc8SaeJ1850, payload, config.checksum.byte, config.append_data_id,
+                           config.data_id);
 }
 
 std::uint8_t checksum_xor(const E2eConfig& config, std::span<const std::uint8_t> payload) noexcept {

@@ -820,6 +820,43 @@ bool ResolvedRoles::prepare(MessageSlot slot, Frame& frame) const noexcept {
   return true;
 }
 
+WriteStatus ResolvedRoles::compiled_raw_bits(Role r, double value, std::uint64_t& raw_bits) const noexcept {
+  const BoundRole& b = role(r);
+  const BoundMessage* m = message(b.slot);
+  if (!b.bound() || m == nullptr || b.flag || !plans_[static_cast<std::size_t>(r)].usable) {
+    return WriteStatus::kUnbound;
+  }
+  // Without gain and offset (the usual binding) the value is the DBC's as it is: no division.
+  const double signed_value = b.invert ? -value : value;
+  const double combined =
+      b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
+  return codec_raw_of(*m, static_cast<std::size_t>(b.signal),
+                      b.kind == BindingKind::kMagnitude ? std::fabs(combined) : combined, raw_bits);
+}
+
+ResolvedRoles::Composer::Composer(const ResolvedRoles& roles, std::span<std::uint8_t> payload) noexcept
+    : roles_(roles), payload_(payload), held_(payload.size() == 8 && std::endian::native == std::endian::little) {
+  if (held_) std::memcpy(&word_, payload_.data(), 8);
+}
+
+WriteStatus ResolvedRoles::Composer::write_field(Role r, double value) noexcept {
+  const detail::FieldPlan& plan = roles_.plans_[static_cast<std::size_t>(r)];
+  if (!plan.flag && held(plan) && std::isfinite(value)) {
+    std::uint64_t raw_bits = 0;
+    const WriteStatus status = roles_.compiled_raw_bits(r, value, raw_bits);
+    if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) insert(plan, raw_bits);
+    return status;
+  }
+  if (held_) std::memcpy(payload_.data(), &word_, 8);
+  const WriteStatus status = roles_.write(r, value, payload_);
+  if (held_) std::memcpy(&word_, payload_.data(), 8);
+  return status;
+}
+
+void ResolvedRoles::Composer::finish() noexcept {
+  if (held_) std::memcpy(payload_.data(), &word_, 8);
+}
+
 WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::uint8_t> payload) const noexcept {
   const BoundRole& b = role(r);
   const BoundMessage* m = message(b.slot);
@@ -842,20 +879,18 @@ WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::ui
     return plan.flag_status[bit];
   }
 
-  // Without gain and offset (the usual binding) the value is the DBC's as it is: no division.
-  const double signed_value = b.invert ? -value : value;
-  const double combined =
-      b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
   if (plan.usable) {  // kDirect or kMagnitude
     std::uint64_t raw_bits = 0;
-    const WriteStatus status = codec_raw_of(*m, static_cast<std::size_t>(b.signal),
-                                            b.kind == BindingKind::kMagnitude ? std::fabs(combined) : combined,
-                                            raw_bits);
+    const WriteStatus status = compiled_raw_bits(r, value, raw_bits);
     if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) {
       detail::plan_insert(plan, payload, raw_bits);
     }
     return status;
   }
+  // Without gain and offset (the usual binding) the value is the DBC's as it is: no division.
+  const double signed_value = b.invert ? -value : value;
+  const double combined =
+      b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
   switch (b.kind) {
     case BindingKind::kDirect:
       return put(*m, b.signal, combined, payload);

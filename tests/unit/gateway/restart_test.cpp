@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <optional>
 
 #include "anglegw/calib/store.hpp"
@@ -156,15 +157,25 @@ INSTANTIATE_TEST_SUITE_P(Deltas, RestartTurnUnknown, ::testing::Values(150.0, -1
                            return std::string(d < 0 ? "minus" : "plus") + std::to_string(static_cast<int>(std::fabs(d)));
                          });
 
-TEST(Restart, ResetPolicyStartsAgainAtTurnZero) {
-  test::TempDir dir;
+// After gateway A, gateway B under the reset policy with the wheel at rest 150° past A's last
+// angle (978°: too far, the turn is unknown), for 0.5 s.
+std::unique_ptr<GatewayHarness> restart_far_under_reset_policy(const test::TempDir& dir, std::uint64_t seed,
+                                                               OutputMode mode = OutputMode::kEvent) {
   run_gateway_a(dir);
-  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, 44));  // 978°
+  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, seed));
   GatewayConfig config = config_in(dir);
   config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
-  GatewayHarness b(config);
+  config.sensors[0].mode = mode;
+  auto b = std::make_unique<GatewayHarness>(config);
+  if (b->ok()) b->run(simulator);
+  return b;
+}
+
+TEST(Restart, ResetPolicyStartsAgainAtTurnZero) {
+  test::TempDir dir;
+  const auto harness = restart_far_under_reset_policy(dir, 44);
+  GatewayHarness& b = *harness;
   ASSERT_TRUE(b.ok());
-  b.run(simulator);
   const auto& out = b.angles[0];
   ASSERT_EQ(out.size(), 500u);
   // As on a first start: turn 0, the angle in (−180°, 180°]: 978° − 3 × 360° = −102°. Frame 0 is
@@ -203,13 +214,9 @@ TurnUnknownFrames turn_unknown_frames(const std::vector<test::AngleOut>& out) {
 
 TEST(Restart, ResetPolicyPublishesOneTurnUnknownFrameBeforeTheSettledAngle) {
   test::TempDir dir;
-  run_gateway_a(dir);
-  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, 53));  // 978°: turn unknown
-  GatewayConfig config = config_in(dir);
-  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
-  GatewayHarness b(config);
+  const auto harness = restart_far_under_reset_policy(dir, 53);
+  const GatewayHarness& b = *harness;
   ASSERT_TRUE(b.ok());
-  b.run(simulator);
   const auto& out = b.angles[0];
   ASSERT_EQ(out.size(), 500u);
   // Exactly one frame tells consumers the turn was reset, and it comes before any valid angle.
@@ -230,14 +237,9 @@ TEST(Restart, ResetPolicyPublishesOneTurnUnknownFrameBeforeTheSettledAngle) {
 TEST(Restart, ResetPolicyFlagsTheResetOnceInCyclicModeToo) {
   // In cyclic mode the flag waits for the next cyclic ANGLE_OUT, however many inputs come first.
   test::TempDir dir;
-  run_gateway_a(dir);
-  auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, 54));
-  GatewayConfig config = config_in(dir);
-  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
-  config.sensors[0].mode = OutputMode::kCyclic;
-  GatewayHarness b(config);
+  const auto harness = restart_far_under_reset_policy(dir, 54, OutputMode::kCyclic);
+  const GatewayHarness& b = *harness;
   ASSERT_TRUE(b.ok());
-  b.run(simulator);
   const auto& out = b.angles[0];
   ASSERT_GE(out.size(), 45u) << "10 ms cycle over 0.5 s";
   const TurnUnknownFrames flagged = turn_unknown_frames(out);

@@ -93,6 +93,7 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
   std::printf("kill -9 loop: seed %llu, %d iterations\n", static_cast<unsigned long long>(kSeed), kIterations);
   std::set<long long> distinct_angles;
   int from_backup = 0, with_turn_state = 0;
+  int first_turn_state = -1;  // the first iteration whose store held a turn state
   for (int iteration = 0; iteration < kIterations; ++iteration) {
     int pipe_fds[2];
     ASSERT_EQ(::pipe(pipe_fds), 0);
@@ -131,7 +132,14 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
     EXPECT_EQ(c.eol[0].params.offset_x, eol.eol[0].params.offset_x) << "iteration " << iteration;
     EXPECT_EQ(c.eol[0].params.amplitude_y, eol.eol[0].params.amplitude_y) << "iteration " << iteration;
     EXPECT_EQ(c.zero_offset_deg, 0.0);
+    // Once written, the turn state is never lost again: a restart from a store without one would
+    // start at turn 0 instead of checking the new angle against the stored one.
+    if (first_turn_state >= 0) {
+      EXPECT_TRUE(c.has_turn_state) << "iteration " << iteration << ": the turn state written by iteration "
+                                    << first_turn_state << " is gone";
+    }
     if (c.has_turn_state) {
+      if (first_turn_state < 0) first_turn_state = iteration;
       ++with_turn_state;
       // One consistent snapshot: the turn is the one whose (−180°, 180°] window holds the angle,
       // and the angle lies within the sweep.
@@ -144,12 +152,13 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
       distinct_angles.insert(std::llround(c.angle_deg * 1000.0));
     }
   }
-  std::printf("%d/%d stores with a turn state, %zu distinct angles, %d loaded from the backup\n", with_turn_state,
-              kIterations, distinct_angles.size(), from_backup);
+  std::printf("%d/%d stores with a turn state (the first after iteration %d), %zu distinct angles, %d loaded from "
+              "the backup\n",
+              with_turn_state, kIterations, first_turn_state, distinct_angles.size(), from_backup);
   // The children did write (otherwise the loop proved nothing): the stores held turn states and
   // changed over the loop. How many differ depends on how far the store writer got before the kill
   // (25 of 40 at -O2, 5 under ASan), so only a change is required.
-  EXPECT_GE(with_turn_state, kIterations / 2);  // 36-40 of 40 under ASan: a kill before the first write
+  EXPECT_GE(with_turn_state, kIterations / 2);  // 36-40 of 40 under ASan: kills before the first write
   EXPECT_GE(distinct_angles.size(), 2u);
   // And the last store still starts a gateway.
   auto gateway = Gateway::create(crash_config(store), [](const std::string&, bool) {}, false);

@@ -16,6 +16,7 @@ namespace {
 using anglegw::protocol::Crc8;
 using anglegw::protocol::crc8_h2f;
 using anglegw::protocol::crc8_sae_j1850;
+using anglegw::protocol::crc8_skip_then_id;
 using anglegw::protocol::kCrc8H2f;
 using anglegw::protocol::kCrc8SaeJ1850;
 
@@ -89,6 +90,35 @@ TEST(crc, tables_match_bitwise_reference_on_random_data) {
     ASSERT_EQ(crc8_h2f(data), bitwise_crc8(0x2F, 0xFF, 0xFF, data)) << "seed " << kSeed << " round " << round;
     ASSERT_EQ(crc8_sae_j1850(data), bitwise_crc8(0x1D, 0xFF, 0xFF, data))
         << "seed " << kSeed << " round " << round;
+  }
+}
+
+// The sliced E2E form (payload without its CRC byte, then a data id) against the bitwise register
+// over the same bytes, for every length up to and past the slicing tables, every skip position
+// (and none), with and without the id.
+TEST(crc, sliced_skip_then_id_matches_bitwise_reference) {
+  constexpr unsigned kSeed = 20261214;
+  std::mt19937 rng(kSeed);
+  std::uniform_int_distribution<int> byte(0, 255);
+  for (int round = 0; round < 200; ++round) {
+    for (std::size_t size = 0; size <= 12; ++size) {
+      std::vector<std::uint8_t> payload(size);
+      for (auto& b : payload) b = static_cast<std::uint8_t>(byte(rng));
+      const auto data_id = static_cast<std::uint8_t>(byte(rng));
+      for (std::size_t skip = 0; skip <= size; ++skip) {
+        for (const bool append : {false, true}) {
+          std::vector<std::uint8_t> fed;
+          for (std::size_t i = 0; i < size; ++i)
+            if (i != skip) fed.push_back(payload[i]);
+          if (append) fed.push_back(data_id);
+          ASSERT_EQ(crc8_skip_then_id(kCrc8H2f, payload, skip, append, data_id), bitwise_crc8(0x2F, 0xFF, 0xFF, fed))
+              << "seed " << kSeed << " size " << size << " skip " << skip << " append " << append;
+          ASSERT_EQ(crc8_skip_then_id(kCrc8SaeJ1850, payload, skip, append, data_id),
+                    bitwise_crc8(0x1D, 0xFF, 0xFF, fed))
+              << "seed " << kSeed << " size " << size << " skip " << skip << " append " << append;
+        }
+      }
+    }
   }
 }
 

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -612,6 +613,101 @@ TEST(roles, compiled_reads_and_writes_match_the_codec) {
     EXPECT_TRUE(shipped_roles.compiled(role)) << to_string(role);
   }
   EXPECT_FALSE(shipped_roles.compiled(Role::kPhaseShift)) << "a float signal takes the codec";
+}
+
+// The composer's payload and statuses equal those of write() role by role: compiled Intel and
+// Motorola fields with a binding gain, flags (inverted too), values out of range and NaN, a
+// sign-magnitude binding (codec path) in the middle, and messages shorter and longer than 8 bytes
+// (not held in a register).
+TEST(roles, composer_matches_role_by_role_writes) {
+  auto db = dbc::parse_string(kFlagDbc);
+  ASSERT_TRUE(db) << db.error().to_string();
+  LoadedDbc custom;
+  custom.name = "flags.dbc";
+  custom.database = std::move(db).value();
+  custom.codec = std::make_unique<dbc::Codec>(custom.database);
+  struct Case {
+    std::string message;
+    std::vector<std::pair<Role, std::string>> bindings;  // role -> signal
+    bool sign_magnitude_angle = false;
+  };
+  const std::vector<Case> cases{
+      {"FLAGS_OUT",
+       {{Role::kAngle, "ANGLE"},
+        {Role::kAngleRate, "RATE_MOTOROLA"},
+        {Role::kAngleValid, "VALID_MOTOROLA"},
+        {Role::kTurnUnknown, "STATE_MOTOROLA"},
+        {Role::kSignalFault, "SPANNING"},
+        {Role::kInputStale, "NEVER_ONE"},
+        {Role::kInputError, "LAST_BYTE"}}},
+      {"FLAGS_OUT",
+       {{Role::kAngle, "ANGLE"}, {Role::kAngleRate, "RATE_MOTOROLA"}, {Role::kAngleValid, "VALID_MOTOROLA"}},
+       true},
+      {"SHORT_OUT", {{Role::kAngleValid, "FLAG_A"}, {Role::kCalibrated, "FLAG_B"}}},
+      {"LONG_OUT", {{Role::kOnlineActive, "FLAG_FAR"}}},
+  };
+  constexpr unsigned kSeed = 20261214;
+  std::mt19937 random(kSeed);
+  std::uniform_real_distribution<double> wide(-6000.0, 6000.0);  // beyond ANGLE's and the rate's range too
+  for (const Case& c : cases) {
+    for (const bool invert : {false, true}) {
+      RoleMap map = default_role_map();
+      clear_slot_roles(map, MessageSlot::kAngleOut);
+      map[MessageSlot::kAngleOut] = MessageRoleConfig{};
+      map[MessageSlot::kAngleOut].dbc = custom.name;
+      map[MessageSlot::kAngleOut].message = c.message;
+      map[MessageSlot::kAngleOut].algorithm = E2eAlgorithm::kNone;
+      for (const auto& [role, signal] : c.bindings) {
+        map[role].signal = signal;
+        map[role].invert = invert && role != Role::kAngle;
+      }
+      map[Role::kAngleRate].gain = -2.0;
+      map[Role::kAngleRate].offset = 1.0;
+      if (c.sign_magnitude_angle) {
+        map[Role::kAngle].kind = BindingKind::kSignMagnitude;
+        map[Role::kAngle].aux_signal = "LAST_BYTE";
+      }
+      const ResolvedRoles roles = resolve_or_fail(map, {shipped().source(), custom.source()});
+      const BoundMessage* bound = roles.message(MessageSlot::kAngleOut);
+      ASSERT_NE(bound, nullptr);
+      const std::size_t length = bound->length;
+      if (c.sign_magnitude_angle) {
+        ASSERT_FALSE(roles.compiled(Role::kAngle));
+      }
+      for (int trial = 0; trial < 500; ++trial) {
+        std::array<std::uint8_t, kMaxFdLength> by_write{};
+        for (std::size_t i = 0; i < length; ++i) by_write[i] = static_cast<std::uint8_t>(random());
+        std::array<std::uint8_t, kMaxFdLength> by_composer = by_write;
+        std::vector<std::pair<Role, std::string>> order = c.bindings;
+        std::shuffle(order.begin(), order.end(), random);
+        ResolvedRoles::Composer composer(roles, std::span(by_composer).first(length));
+        for (const auto& [role, signal] : order) {
+          const bool flag = role != Role::kAngle && role != Role::kAngleRate;
+          const double value = trial % 50 == 0 ? NAN : (flag ? static_cast<double>(random() & 1u) : wide(random));
+          const WriteStatus expected = roles.write(role, value, std::span(by_write).first(length));
+          EXPECT_EQ(composer.write(role, value), expected)
+              << c.message << "." << signal << " = " << value << ", trial " << trial << ", seed " << kSeed;
+        }
+        composer.finish();
+        ASSERT_EQ(by_composer, by_write) << c.message << ", trial " << trial << ", seed " << kSeed;
+      }
+    }
+  }
+  // The shipped ANGLE_OUT is held in a register: every frame-path role is compiled.
+  const ResolvedRoles shipped_roles = default_roles();
+  std::array<std::uint8_t, 8> by_write{}, by_composer{};
+  shipped_roles.prepare(MessageSlot::kAngleOut, by_write);
+  by_composer = by_write;
+  ResolvedRoles::Composer composer(shipped_roles, by_composer);
+  for (const auto& [role, value] : std::vector<std::pair<Role, double>>{{Role::kAngle, -1234.56},
+                                                                        {Role::kAngleRate, 98.7},
+                                                                        {Role::kAngleValid, 1.0},
+                                                                        {Role::kTurnUnknown, 1.0},
+                                                                        {Role::kSignalFault, 0.0}}) {
+    EXPECT_EQ(composer.write(role, value), shipped_roles.write(role, value, by_write)) << to_string(role);
+  }
+  composer.finish();
+  EXPECT_EQ(by_composer, by_write);
 }
 
 // --- text specs ----------------------------------------------------------------------------

@@ -95,6 +95,16 @@ class RlsConicEstimator {
 
  private:
   OnlineUpdate try_update() noexcept;
+  void refresh_sector_map(double temperature_c) noexcept;
+  void count_fresh_sectors() noexcept;
+  // The active parameters reduced to what sorting a sample into its sector needs; they change only
+  // with the temperature and with an accepted update, not per sample.
+  struct SectorMap {
+    double offset_x = 0.0, offset_y = 0.0, inv_amplitude_x = 1.0, inv_amplitude_y = 1.0;
+    double tan_shift = 0.0, inv_cos_shift = 1.0;
+    double temperature_c = 0.0;
+    bool current = false;
+  };
   struct Sector {
     std::array<double, 15> hh{};  // upper triangle of Σ h·hᵀ, h = (u², v², uv, u, v)
     std::array<double, 5> h{};    // Σ h (right-hand side: target 1)
@@ -110,6 +120,8 @@ class RlsConicEstimator {
   OnlineUpdate last_{};
   std::array<Sector, kMaxSectors> sectors_{};
   std::size_t last_sector_ = kMaxSectors;
+  std::size_t fresh_sectors_ = 0;  // sectors with `fresh` set
+  SectorMap sector_map_{};
   double norm_ox_ = 0.0, norm_oy_ = 0.0, norm_scale_ = 1.0;  // u = (x − ox)/scale
   double t_min_ = 0.0, t_max_ = 0.0, t_sum_ = 0.0;
   std::uint64_t t_n_ = 0;

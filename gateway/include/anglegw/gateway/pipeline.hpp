@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "anglegw/calib/apply.hpp"
@@ -140,8 +141,17 @@ class SensorPipeline {
  private:
   SensorPipeline(const SensorConfig& config, const protocol::ResolvedRoles& roles);
 
-  struct Sample;  // one decoded, checked sensor frame
+  struct Sample {  // one decoded sensor frame that passed the signal checks
+    double x = 0.0, y = 0.0;
+    calib::AngleSample angle{};
+    bool gap_beyond_half_turn = false;  // since the last valid frame: too long to unwrap across
+  };
   void process_sensor_frame(const protocol::Frame& frame, OutputBuffer& out) noexcept;
+  // Signal checks (roles present, stuck, SENSOR_STATUS, radius, angle step): false, with the
+  // reason counted, when the frame must not be used.
+  bool check_sample(std::span<const std::uint8_t> payload, std::int64_t now_ns, Sample& sample) noexcept;
+  // Online adaptation, turn, rate and the published angle from a checked sample.
+  void use_sample(const Sample& sample, std::int64_t now_ns) noexcept;
   void process_command_frame(const protocol::Frame& frame, OutputBuffer& out) noexcept;
   CommandResult execute(Command command, std::int64_t now_ns) noexcept;
   bool ensure_corrector(double x, double y) noexcept;
@@ -177,11 +187,11 @@ class SensorPipeline {
 
   // Angle state
   TurnTracker tracker_;
-  RateEstimator rate_;
-  // While the turn is unknown there is no multi-turn angle, so rate_ stands still; SET_ZERO's rate
-  // guard then uses the rate of the single-turn angle (unwrapped frame to frame), fed only then.
-  RateEstimator single_turn_rate_;
-  double single_turn_unwrapped_deg_ = 0.0;
+  // ANGLE_RATE and SET_ZERO's guard: the slope of the single-turn angle unwrapped frame to frame
+  // (the published multi-turn angle moves with it; it also runs while the turn is unknown).
+  RateEstimator shaft_rate_;
+  double shaft_unwrapped_deg_ = 0.0;
+  bool shaft_tracked_ = false;  // a valid frame since start or since the last long gap
   // The reset policy re-based the turn: the next ANGLE_OUT carries TURN_UNKNOWN = 1 (and
   // ANGLE_VALID = 0) once, so receivers see the reset.
   bool turn_reset_unpublished_ = false;

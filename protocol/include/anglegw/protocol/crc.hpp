@@ -30,19 +30,39 @@ using Crc8Table = std::array<std::uint8_t, 256>;
   return table;
 }
 
-// A CRC-8 definition: polynomial (its table), initial register value and final XOR.
+// Slicing tables: powers[k - 1][v] is the register after feeding byte v and k − 1 zero bytes
+// into a zero register, i.e. the table applied k times. The CRC is linear, so the register after
+// bytes s_0 … s_(n−1) is powers[n−1][init] ^ powers[n−1][s_0] ^ powers[n−2][s_1] ^ … ^ powers[0][s_(n−1)]:
+// n independent lookups instead of a chain of n dependent ones (a classic CAN frame plus a data id).
+inline constexpr std::size_t kCrc8SliceBytes = 9;
+using Crc8PowerTables = std::array<Crc8Table, kCrc8SliceBytes>;
+
+[[nodiscard]] constexpr Crc8PowerTables make_crc8_power_tables(const Crc8Table& table) noexcept {
+  Crc8PowerTables powers{};
+  powers[0] = table;
+  for (std::size_t k = 1; k < kCrc8SliceBytes; ++k) {
+    for (unsigned v = 0; v < 256; ++v) powers[k][v] = table[powers[k - 1][v]];
+  }
+  return powers;
+}
+
+// A CRC-8 definition: polynomial (its table), initial register value and final XOR, and
+// optionally its slicing tables.
 struct Crc8Spec {
   const Crc8Table* table;
   std::uint8_t poly;
   std::uint8_t init;
   std::uint8_t xorout;
+  const Crc8PowerTables* powers = nullptr;
 };
 
 inline constexpr Crc8Table kCrc8H2fTable = make_crc8_table(0x2F);
 inline constexpr Crc8Table kCrc8SaeJ1850Table = make_crc8_table(0x1D);
+inline constexpr Crc8PowerTables kCrc8H2fPowers = make_crc8_power_tables(kCrc8H2fTable);
+inline constexpr Crc8PowerTables kCrc8SaeJ1850Powers = make_crc8_power_tables(kCrc8SaeJ1850Table);
 
-inline constexpr Crc8Spec kCrc8H2f{&kCrc8H2fTable, 0x2F, 0xFF, 0xFF};
-inline constexpr Crc8Spec kCrc8SaeJ1850{&kCrc8SaeJ1850Table, 0x1D, 0xFF, 0xFF};
+inline constexpr Crc8Spec kCrc8H2f{&kCrc8H2fTable, 0x2F, 0xFF, 0xFF, &kCrc8H2fPowers};
+inline constexpr Crc8Spec kCrc8SaeJ1850{&kCrc8SaeJ1850Table, 0x1D, 0xFF, 0xFF, &kCrc8SaeJ1850Powers};
 
 // A running CRC-8: construct, feed bytes in order, read value().
 class Crc8 {
@@ -70,6 +90,10 @@ class Crc8 {
 
 // The CRC of `bytes` under `spec`.
 [[nodiscard]] std::uint8_t crc8(const Crc8Spec& spec, std::span<const std::uint8_t> bytes) noexcept;
+// The CRC of `payload` without its byte `skip` (none when skip >= size), followed by `data_id` when
+// `append` (the AUTOSAR E2E layout). Sliced when the spec has power tables and the data is short.
+[[nodiscard]] std::uint8_t crc8_skip_then_id(const Crc8Spec& spec, std::span<const std::uint8_t> payload,
+                                             std::size_t skip, bool append, std::uint8_t data_id) noexcept;
 [[nodiscard]] std::uint8_t crc8_h2f(std::span<const std::uint8_t> bytes) noexcept;
 [[nodiscard]] std::uint8_t crc8_sae_j1850(std::span<const std::uint8_t> bytes) noexcept;
 

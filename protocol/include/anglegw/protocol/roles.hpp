@@ -413,7 +413,53 @@ class ResolvedRoles {
     return write(role, value ? 1.0 : 0.0, payload);
   }
 
+  // Writes several roles into one payload with the results of write() role by role. The 8 bytes
+  // of a classic frame are held in a register while compiled fields and flags are masked in, and
+  // stored once by finish() (write() loads and stores the payload each time, a chain of
+  // store-to-load round trips). Other roles and payloads go through write().
+  class Composer {
+   public:
+    Composer(const ResolvedRoles& roles, std::span<std::uint8_t> payload) noexcept;
+    WriteStatus write(Role role, double value) noexcept {
+      const detail::FieldPlan& plan = roles_.plans_[static_cast<std::size_t>(role)];
+      if (plan.flag && held(plan) && std::isfinite(value)) {  // flags inline, as in write()
+        const std::size_t bit = ((value != 0.0) != plan.invert) ? 1 : 0;
+        insert(plan, plan.flag_raw[bit]);
+        return plan.flag_status[bit];
+      }
+      return write_field(role, value);
+    }
+    WriteStatus write(Role role, bool value) noexcept { return write(role, value ? 1.0 : 0.0); }
+    // Stores the held payload; call before reading or sealing it.
+    void finish() noexcept;
+
+   private:
+    // A compiled field of an 8-byte message has the whole payload as its window: it goes into the
+    // held word (a big-endian window word is the held one byte-swapped).
+    [[nodiscard]] bool held(const detail::FieldPlan& plan) const noexcept {
+      return held_ && plan.usable && plan.message_length == 8 && plan.window == 0 && plan.window_bytes == 8;
+    }
+    void insert(const detail::FieldPlan& plan, std::uint64_t raw_bits) noexcept {
+      std::uint64_t field = plan.mask << plan.shift;
+      std::uint64_t bits = (raw_bits & plan.mask) << plan.shift;
+      if (plan.big_endian) {
+        field = __builtin_bswap64(field);
+        bits = __builtin_bswap64(bits);
+      }
+      word_ = (word_ & ~field) | bits;
+    }
+    WriteStatus write_field(Role role, double value) noexcept;
+
+    const ResolvedRoles& roles_;
+    std::span<std::uint8_t> payload_;
+    std::uint64_t word_ = 0;  // payload byte k in bits 8k..8k+7
+    bool held_ = false;
+  };
+
  private:
+  // The raw bits a compiled, non-flag role's write() inserts for `value` (kOk or kSaturated), or
+  // why there are none.
+  WriteStatus compiled_raw_bits(Role role, double value, std::uint64_t& raw_bits) const noexcept;
   [[nodiscard]] std::optional<double> read_general(Role role, std::span<const std::uint8_t> payload) const noexcept;
   WriteStatus write_general(Role role, double value, std::span<std::uint8_t> payload) const noexcept;
   void compile_field_plan(Role role) noexcept;
