@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
       if (!n || *n == 0) break;
       auto s = out->send_batch({batch.data(), *n});
       if (s) forwarded += *s;
+      if (*n < batch.size()) break;  // the queue is empty: as the gateway's loop does
     }
   }
   std::printf("{\"forwarded\":%llu,\"send_dropped\":%llu,\"kernel_dropped\":%llu}\n",

@@ -7,9 +7,9 @@
 //
 //   build/h-bench/bench/pipeline_bench [--benchmark_repetitions=5 --benchmark_min_time=0.5]
 //
-// BM_RolesReadSensorRaw, BM_RolesEncodeAngleOut and BM_RolesComposeAngleOut time the role layer's
-// part of process() alone (the four reads of SENSOR_RAW; ANGLE_OUT's nine writes and its seal, role
-// by role and through ResolvedRoles::Composer as emit_angle() does).
+// BM_RolesReadSensorRaw and BM_RolesEncodeAngleOut time the role layer's part of process() alone
+// (the four reads of SENSOR_RAW; ANGLE_OUT's nine writes and its seal, role by role and through
+// ResolvedRoles::Composer as emit_angle() does).
 //
 // Input: 4000 simulator frames (shipped DBC, 1 kHz, a ±1.5-turn sine sweep with a 4 s period: one
 // whole period, so each lap ends where the next begins, and a multiple of 16 counter values),
@@ -267,39 +267,26 @@ void BM_RolesReadSensorRaw(benchmark::State& state) {
 }
 BENCHMARK(BM_RolesReadSensorRaw);
 
-// One ANGLE_OUT as emit_angle encodes it: start values, angle, rate, 7 flags, counter and CRC.
-void BM_RolesEncodeAngleOut(benchmark::State& state) {
-  const protocol::ResolvedRoles& roles = *shipped_roles().roles;
-  protocol::E2eSealer sealer(roles.message(protocol::MessageSlot::kAngleOut)->e2e);
-  protocol::Frame frame;
-  double angle = -720.0;
-  std::uint32_t flags = 0;
-  const std::uint64_t before = g_allocations.load(std::memory_order_relaxed);
-  for (auto _ : state) {
-    angle = angle < 720.0 ? angle + 0.09 : -720.0;  // within ANGLE's range: no saturation path
-    ++flags;
-    roles.prepare(protocol::MessageSlot::kAngleOut, frame);
-    const auto payload = frame.payload();
-    using protocol::Role;
-    roles.write(Role::kAngle, angle, payload);
-    roles.write(Role::kAngleRate, 90.0, payload);
-    roles.write(Role::kAngleValid, (flags & 1u) != 0, payload);
-    roles.write(Role::kCalibrated, true, payload);
-    roles.write(Role::kOnlineActive, (flags & 2u) != 0, payload);
-    roles.write(Role::kSignalFault, false, payload);
-    roles.write(Role::kInputStale, false, payload);
-    roles.write(Role::kInputError, (flags & 4u) != 0, payload);
-    roles.write(Role::kTurnUnknown, false, payload);
-    sealer.seal(payload);
-    benchmark::DoNotOptimize(frame.data.data());
-    benchmark::ClobberMemory();
-  }
-  report_allocations(state, before);
+// One ANGLE_OUT as emit_angle() encodes it: start values, angle, rate, 7 flags, counter and CRC.
+// `write(role, value)` puts one role into the payload.
+template <class Write>
+void encode_angle_out_values(Write&& write, double angle, std::uint32_t flags) {
+  using protocol::Role;
+  write(Role::kAngle, angle);
+  write(Role::kAngleRate, 90.0);
+  write(Role::kAngleValid, (flags & 1u) != 0);
+  write(Role::kCalibrated, true);
+  write(Role::kOnlineActive, (flags & 2u) != 0);
+  write(Role::kSignalFault, false);
+  write(Role::kInputStale, false);
+  write(Role::kInputError, (flags & 4u) != 0);
+  write(Role::kTurnUnknown, false);
 }
-BENCHMARK(BM_RolesEncodeAngleOut);
 
-// The same frame through ResolvedRoles::Composer, as emit_angle() builds it.
-void BM_RolesComposeAngleOut(benchmark::State& state) {
+// arg: 0 role by role through ResolvedRoles::write(), 1 through ResolvedRoles::Composer (as
+// emit_angle() does).
+void BM_RolesEncodeAngleOut(benchmark::State& state) {
+  const bool compose = state.range(0) != 0;
   const protocol::ResolvedRoles& roles = *shipped_roles().roles;
   protocol::E2eSealer sealer(roles.message(protocol::MessageSlot::kAngleOut)->e2e);
   protocol::Frame frame;
@@ -311,25 +298,21 @@ void BM_RolesComposeAngleOut(benchmark::State& state) {
     ++flags;
     roles.prepare(protocol::MessageSlot::kAngleOut, frame);
     const auto payload = frame.payload();
-    using protocol::Role;
-    protocol::ResolvedRoles::Composer composer(roles, payload);
-    composer.write(Role::kAngle, angle);
-    composer.write(Role::kAngleRate, 90.0);
-    composer.write(Role::kAngleValid, (flags & 1u) != 0);
-    composer.write(Role::kCalibrated, true);
-    composer.write(Role::kOnlineActive, (flags & 2u) != 0);
-    composer.write(Role::kSignalFault, false);
-    composer.write(Role::kInputStale, false);
-    composer.write(Role::kInputError, (flags & 4u) != 0);
-    composer.write(Role::kTurnUnknown, false);
-    composer.finish();
+    if (compose) {
+      protocol::ResolvedRoles::Composer composer(roles, payload);
+      encode_angle_out_values([&](protocol::Role role, double value) { composer.write(role, value); }, angle, flags);
+      composer.finish();
+    } else {
+      encode_angle_out_values([&](protocol::Role role, double value) { roles.write(role, value, payload); }, angle,
+                              flags);
+    }
     sealer.seal(payload);
     benchmark::DoNotOptimize(frame.data.data());
     benchmark::ClobberMemory();
   }
   report_allocations(state, before);
 }
-BENCHMARK(BM_RolesComposeAngleOut);
+BENCHMARK(BM_RolesEncodeAngleOut)->ArgName("composer")->Arg(0)->Arg(1);
 
 // ---------------------------------------------------------------------------------------------
 // Baseline: the same frame by hand. Decode (Intel little-endian fields of SENSOR_RAW), CRC check,

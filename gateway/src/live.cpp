@@ -7,6 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <csignal>
@@ -193,6 +194,7 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
       if (errno == EINTR) continue;
       return unexpected(std::string("epoll_wait: ") + std::strerror(errno));
     }
+    std::int64_t newest_rx_ns = 0;  // kernel receive time of the newest frame of this wake-up
     for (int e = 0; e < ready; ++e) {
       const int fd = events[static_cast<std::size_t>(e)].data.fd;
       if (fd == input->fd()) {
@@ -204,12 +206,16 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
           }
           if (count.value() == 0) break;
           for (std::size_t i = 0; i < count.value(); ++i) {
+            newest_rx_ns = std::max(newest_rx_ns, received[i].timestamp_ns);
             gateway.process(received[i], out);
             if (out.count + 4 > OutputBuffer::kCapacity) queue_outputs();
           }
           summary.received += count.value();
           queue_outputs();
           flush_sends();  // one sendmmsg per received batch: low latency, batched under load
+          // A short batch emptied the queue: epoll (level-triggered) reports what came since, so
+          // no second recvmmsg just to hear EAGAIN.
+          if (count.value() < received.size()) break;
         }
         gateway.set_bus_state(bus_value(*input));
       } else if (separate_output && fd == separate_output->fd()) {
@@ -246,7 +252,10 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
         }
       }
     }
-    const std::int64_t now_ns = realtime_ns();
+    // After frames, the newest one's receive time (CLOCK_REALTIME, the timer's clock) stands for
+    // now: no clock read per wake-up under traffic (a syscall where there is no vDSO, as in UML).
+    // A timer or signal wake-up without frames reads the clock.
+    const std::int64_t now_ns = newest_rx_ns > 0 ? newest_rx_ns : realtime_ns();
     if (gateway.next_deadline_ns() <= now_ns) {
       gateway.tick(now_ns, out);
       queue_outputs();

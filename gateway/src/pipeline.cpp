@@ -212,7 +212,7 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
   if (angle_period_ns_ == 0) emit_angle(now_ns, out);
 }
 
-bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, std::int64_t now_ns, Sample& sample) noexcept {
+inline bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, std::int64_t now_ns, Sample& sample) noexcept {
   // The bool form of read(): no std::optional on the frame path (see roles.hpp).
   double status = 0.0;
   const bool has_x = roles_->read(Role::kRawX, payload, sample.x);
@@ -259,7 +259,7 @@ bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, std::in
   return true;
 }
 
-void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns) noexcept {
+inline void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns) noexcept {
   const double single_deg = sample.angle.angle_deg;
   online_add(sample.x, sample.y, temperature_c_);
   const TurnTracker::Update turn = tracker_.update(single_deg);

@@ -468,7 +468,9 @@ struct Transport::Impl {
       return std::size_t{0};
     }
     std::size_t pos = 0;
-    const std::int64_t deadline = monotonic_us() + options.send_retry_budget_us;
+    // The retry budget starts at the first refusal: a send that goes through reads no clock (a
+    // syscall where there is no vDSO, as in User-Mode Linux).
+    std::int64_t deadline = -1;
     const std::uint32_t min_backoff = std::max<std::uint32_t>(options.send_backoff_initial_us, 10);
     std::uint32_t& backoff = send_backoff_us;  // kept across calls: tracks how fast the queue drains
     backoff = std::clamp(backoff, min_backoff, kMaxBackoffUs);
@@ -496,7 +498,9 @@ struct Transport::Impl {
       const int error = sent < 0 ? errno : EAGAIN;
       if (error == EINTR) continue;
       if (error == ENOBUFS || error == EAGAIN || error == EWOULDBLOCK) {
-        const std::int64_t remaining = deadline - monotonic_us();
+        const std::int64_t now_us = monotonic_us();
+        if (deadline < 0) deadline = now_us + options.send_retry_budget_us;
+        const std::int64_t remaining = deadline - now_us;
         if (remaining <= 0) break;  // budget spent: the rest is dropped below
         ++counters.send_retries;
         if (error == ENOBUFS) {

@@ -448,6 +448,20 @@ BA_DEF_DEF_ "VFrameFormat" "StandardCAN";
 BA_ "VFrameFormat" BO_ 258 14;
 )";
 
+// kFlagDbc parsed, as "flags.dbc" (nullptr, with a test failure, when it does not parse).
+std::unique_ptr<LoadedDbc> flag_dbc() {
+  auto db = dbc::parse_string(kFlagDbc);
+  if (!db) {
+    ADD_FAILURE() << db.error().to_string();
+    return nullptr;
+  }
+  auto loaded = std::make_unique<LoadedDbc>();
+  loaded->name = "flags.dbc";
+  loaded->database = std::move(db).value();
+  loaded->codec = std::make_unique<dbc::Codec>(loaded->database);
+  return loaded;
+}
+
 // The codec's own write of a value, as roles.cpp's put() does it: strict, else clamped.
 WriteStatus codec_write(const dbc::MessageCodec& mc, std::size_t index, double value,
                              std::span<std::uint8_t> payload) {
@@ -466,12 +480,9 @@ WriteStatus codec_write(const dbc::MessageCodec& mc, std::size_t index, double v
 }
 
 TEST(roles, flag_writes_match_the_codec_byte_for_byte) {
-  auto db = dbc::parse_string(kFlagDbc);
-  ASSERT_TRUE(db) << db.error().to_string();
-  LoadedDbc custom;
-  custom.name = "flags.dbc";
-  custom.database = std::move(db).value();
-  custom.codec = std::make_unique<dbc::Codec>(custom.database);
+  const auto loaded = flag_dbc();
+  ASSERT_TRUE(loaded);
+  const LoadedDbc& custom = *loaded;
 
   struct Case {
     std::string message;
@@ -549,12 +560,9 @@ TEST(roles, flag_writes_match_the_codec_byte_for_byte) {
 }
 
 TEST(roles, compiled_reads_and_writes_match_the_codec) {
-  auto db = dbc::parse_string(kFlagDbc);
-  ASSERT_TRUE(db) << db.error().to_string();
-  LoadedDbc custom;
-  custom.name = "flags.dbc";
-  custom.database = std::move(db).value();
-  custom.codec = std::make_unique<dbc::Codec>(custom.database);
+  const auto loaded = flag_dbc();
+  ASSERT_TRUE(loaded);
+  const LoadedDbc& custom = *loaded;
   for (const BindingKind kind : {BindingKind::kDirect, BindingKind::kMagnitude}) {
     RoleMap map = default_role_map();
     clear_slot_roles(map, MessageSlot::kAngleOut);
@@ -620,12 +628,9 @@ TEST(roles, compiled_reads_and_writes_match_the_codec) {
 // sign-magnitude binding (codec path) in the middle, and messages shorter and longer than 8 bytes
 // (not held in a register).
 TEST(roles, composer_matches_role_by_role_writes) {
-  auto db = dbc::parse_string(kFlagDbc);
-  ASSERT_TRUE(db) << db.error().to_string();
-  LoadedDbc custom;
-  custom.name = "flags.dbc";
-  custom.database = std::move(db).value();
-  custom.codec = std::make_unique<dbc::Codec>(custom.database);
+  const auto loaded = flag_dbc();
+  ASSERT_TRUE(loaded);
+  const LoadedDbc& custom = *loaded;
   struct Case {
     std::string message;
     std::vector<std::pair<Role, std::string>> bindings;  // role -> signal

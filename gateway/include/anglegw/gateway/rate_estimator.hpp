@@ -30,7 +30,9 @@ class RateEstimator {
   struct Sums {
     double t = 0, a = 0, tt = 0, ta = 0;
   };
-  [[nodiscard]] const Sample& at(std::size_t age) const { return ring_[(head_ + kCapacity - 1 - age) % kCapacity]; }
+  [[nodiscard]] const Sample& at(std::size_t age) const {
+    return ring_[(head_ + kCapacity - 1 - age) % kCapacity];
+  }
   void accumulate(const Sample& sample, double sign);
   void re_anchor();
 

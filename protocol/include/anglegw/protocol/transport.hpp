@@ -38,7 +38,8 @@ struct TransportOptions {
   bool receive_own_messages = false;  // CAN_RAW_RECV_OWN_MSGS
   std::size_t batch_capacity = 64;    // frames per recvmmsg/sendmmsg call (buffers preallocated)
   // ENOBUFS / EAGAIN on send: wait (poll POLLOUT, then sleeps doubling from send_backoff_initial_us)
-  // for at most send_retry_budget_us per send_batch call, then drop and count the rest of the batch.
+  // for at most send_retry_budget_us per send_batch call (counted from the first refusal), then drop
+  // and count the rest of the batch.
   std::uint32_t send_retry_budget_us = 20'000;
   std::uint32_t send_backoff_initial_us = 100;
 };
