@@ -877,6 +877,15 @@ Signal* Parser::find_signal(std::uint64_t dbc_id, std::string_view name, RawMess
   return nullptr;
 }
 
+// A number the file wrote where an integer belongs, clamped: a cast of a value beyond int64 is
+// undefined behaviour, and the file, not the parser, is what is wrong.
+std::int64_t saturated_int64(double d) {
+  if (std::isnan(d)) return 0;
+  if (d >= 9223372036854775807.0) return std::numeric_limits<std::int64_t>::max();
+  if (d <= -9223372036854775808.0) return std::numeric_limits<std::int64_t>::min();
+  return static_cast<std::int64_t>(d);
+}
+
 AttributeValue Parser::convert_value(const AttributeDefinition* def, const Token& t, const std::string& s,
                                      Location where) {
   if (t.kind == TokenKind::kString) {
@@ -891,16 +900,13 @@ AttributeValue Parser::convert_value(const AttributeDefinition* def, const Token
     switch (def->type) {
       case AttributeType::kInt:
       case AttributeType::kHex: {
-        if (std::isnan(d)) return std::int64_t{0};
-        if (d >= 9223372036854775807.0) return std::numeric_limits<std::int64_t>::max();
-        if (d <= -9223372036854775808.0) return std::numeric_limits<std::int64_t>::min();
         // Exact integers (beyond 2^53) from the text when possible.
         std::int64_t i = 0;
         std::string_view txt = t.text;
         if (!txt.empty() && txt[0] == '+') txt.remove_prefix(1);
         auto [p, ec] = std::from_chars(txt.data(), txt.data() + txt.size(), i);
         if (ec == std::errc() && p == txt.data() + txt.size()) return i;
-        return static_cast<std::int64_t>(d);
+        return saturated_int64(d);
       }
       case AttributeType::kFloat: return d;
       case AttributeType::kString: return std::string(t.text);
@@ -908,7 +914,7 @@ AttributeValue Parser::convert_value(const AttributeDefinition* def, const Token
         if (d >= 0 && std::floor(d) == d && d < static_cast<double>(def->enum_values.size()))
           return def->enum_values[static_cast<std::size_t>(d)];
         warn(where, "attribute \"" + def->name + "\": enum index " + std::string(t.text) + " out of range");
-        return static_cast<std::int64_t>(d);
+        return saturated_int64(d);
       }
     }
   }

@@ -275,6 +275,26 @@ TEST(DbcParser, HugeInputs) {
   EXPECT_NE(limited.error().to_string().find("big.dbc: input too large"), std::string::npos);
 }
 
+TEST(DbcParser, AttributeNumbersBeyondInt64Saturate) {
+  // Found by dbc_parse_fuzz: an ENUM index (or an INT value written as a real) too large for
+  // int64 was cast unchecked, which is undefined behaviour. It saturates; an out-of-range enum
+  // index is also a warning.
+  constexpr std::string_view text =
+      "BU_: E1\nBO_ 1 M: 8 E1\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" E1\n"
+      "BA_DEF_ BO_ \"Cycle\" INT 0 65535;\n"
+      "BA_DEF_REL_ BU_BO_REL_ \"Project\" ENUM \"A\",\"B\";\n"
+      "BA_ \"Cycle\" BO_ 1 2.5e36;\n"
+      "BA_REL_ \"Project\" BU_BO_REL_ E1 1 2111111111111111111111111111111111111;\n"
+      "BA_REL_ \"Project\" BU_BO_REL_ E1 1 -3e30;\n";
+  auto db = parse_string(text);
+  ASSERT_TRUE(db.has_value()) << db.error().to_string();
+  EXPECT_EQ(std::get<std::int64_t>(*db->attribute(db->messages[0], "Cycle")), std::numeric_limits<std::int64_t>::max());
+  ASSERT_EQ(db->relation_attributes.size(), 2u);
+  EXPECT_EQ(std::get<std::int64_t>(db->relation_attributes[0].value), std::numeric_limits<std::int64_t>::max());
+  EXPECT_EQ(std::get<std::int64_t>(db->relation_attributes[1].value), std::numeric_limits<std::int64_t>::min());
+  EXPECT_TRUE(has_warning(*db, "enum index 2111111111111111111111111111111111111 out of range"));
+}
+
 TEST(DbcParser, LoadFileErrors) {
   auto e = load_file("/nonexistent/x.dbc");
   ASSERT_FALSE(e.has_value());
