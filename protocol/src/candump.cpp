@@ -21,6 +21,12 @@ int hex_value(char c) {
 }
 
 bool is_space(char c) { return c == ' ' || c == '\t'; }
+// What the kernel accepts in a name (dev_valid_name: no '/', ':' or white space) and a log can
+// carry: no control characters, no NUL (a name is stored NUL-terminated).
+bool is_interface_name_char(char c) {
+  const auto u = static_cast<unsigned char>(c);
+  return u > 0x20 && u != 0x7F && c != '/' && c != ':';
+}
 
 Unexpected<CandumpError> fail(CandumpErrorCode code, std::size_t column) {
   return unexpected(CandumpError{code, column});
@@ -235,6 +241,8 @@ Result<LogRecord, CandumpError> parse_candump_line(std::string_view line) {
   const std::size_t name_length = pos - name_start;
   if (name_length == 0 || name_length > kMaxInterfaceNameLength)
     return fail(CandumpErrorCode::kBadInterface, name_start);
+  for (std::size_t i = name_start; i < pos; ++i)
+    if (!is_interface_name_char(line[i])) return fail(CandumpErrorCode::kBadInterface, i);
   record.set_interface_name(line.substr(name_start, name_length));
 
   // frame

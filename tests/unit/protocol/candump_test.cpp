@@ -156,6 +156,11 @@ TEST(Candump, MalformedLines) {
   EXPECT_EQ(parse_error("(1.000000)"), CandumpErrorCode::kBadTimestamp);
   EXPECT_EQ(parse_error("(1.000000) "), CandumpErrorCode::kBadInterface);
   EXPECT_EQ(parse_error("(1.000000) averyveryverylongname 123#"), CandumpErrorCode::kBadInterface);
+  // Found by candump_line_fuzz: a NUL in the name was kept, and the name written back was cut at it.
+  EXPECT_EQ(parse_error(std::string_view("(1.000000) vc\0n0 123#", 21)), CandumpErrorCode::kBadInterface);
+  EXPECT_EQ(parse_error("(1.000000) vc\x01n0 123#"), CandumpErrorCode::kBadInterface);
+  EXPECT_EQ(parse_error("(1.000000) vcan/0 123#"), CandumpErrorCode::kBadInterface);
+  EXPECT_EQ(parse_error("(1.000000) vcan:0 123#"), CandumpErrorCode::kBadInterface);
   EXPECT_EQ(parse_error("(1.000000) vcan0"), CandumpErrorCode::kBadId);
   EXPECT_EQ(parse_error("(1.000000) vcan0 12#11"), CandumpErrorCode::kBadId);
   EXPECT_EQ(parse_error("(1.000000) vcan0 1234#11"), CandumpErrorCode::kBadId);
