@@ -58,5 +58,10 @@ if(ANGLEGW_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 if(ANGLEGW_BUILD_FUZZ)
+  # libFuzzer steers by the coverage of the code under test, so the libraries are instrumented
+  # too, not only the fuzz targets (without this it sees a few hundred edges and runs blind).
+  foreach(library anglegw_dbc anglegw_protocol anglegw_calib anglegw_gateway)
+    target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link)
+  endforeach()
   add_subdirectory(fuzz)
 endif()
