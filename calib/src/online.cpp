@@ -71,6 +71,21 @@ constexpr double kQuadrants[4] = {45.0, 135.0, -135.0, -45.0};
 
 }  // namespace
 
+void detail::SectorMap::refresh(const std::array<TemperaturePoint, kMaxTemperaturePoints>& base,
+                                std::size_t base_count, double t, const OnlineState& state) noexcept {
+  if (current && temperature_c == t) return;
+  const SensorParams p = active(base, base_count, t, state);
+  const double dphi = wrap_deg(p.phase_shift_deg()) * kRadPerDeg;
+  offset_x = p.offset_x;
+  offset_y = p.offset_y;
+  inv_amplitude_x = 1.0 / p.amplitude_x;
+  inv_amplitude_y = 1.0 / p.amplitude_y;
+  tan_shift = std::tan(dphi);
+  inv_cos_shift = 1.0 / std::cos(dphi);
+  temperature_c = t;
+  current = true;
+}
+
 // ---------------------------------------------------------------------------------------- min/max
 
 MinMaxEstimator::MinMaxEstimator(const CalibrationSet& base, const MinMaxOptions& options)
@@ -116,8 +131,8 @@ OnlineUpdate MinMaxEstimator::add(double x, double y, double temperature_c) noex
   x_max_ = std::max(x_max_, x);
   y_min_ = std::min(y_min_, y);
   y_max_ = std::max(y_max_, y);
-  const SensorParams p = params();
-  const double x1 = (x - p.offset_x) / p.amplitude_x, y1 = (y - p.offset_y) / p.amplitude_y;
+  map_.refresh(base_, base_count_, t, state_);
+  const double x1 = (x - map_.offset_x) * map_.inv_amplitude_x, y1 = (y - map_.offset_y) * map_.inv_amplitude_y;
   // Raw normalised angle (no orthogonality correction): M = |(x1, y1)| is extremal at exactly 45°, 135°, ...
   const double psi = fast_atan2(y1, x1) * kDegPerRad;
   const int sector = std::clamp(static_cast<int>((psi + 180.0) / 10.0), 0, 35);
@@ -149,6 +164,7 @@ OnlineUpdate MinMaxEstimator::add(double x, double y, double temperature_c) noex
   const SensorParams eol = detail::eol_at(base_, base_count_, tmean);
   u.status = accept(est, eol, tmean, options_.bounds, options_.blend, quality, state_);
   u.updated = u.status == CalibStatus::kOk;
+  if (u.updated) map_.current = false;  // the state moved: the map follows
   u.quality = quality;
   start_window();
   return u;
@@ -184,20 +200,6 @@ void RlsConicEstimator::count_fresh_sectors() noexcept {
   for (std::size_t i = 0; i < options_.sectors; ++i) fresh_sectors_ += sectors_[i].fresh ? 1 : 0;
 }
 
-void RlsConicEstimator::refresh_sector_map(double temperature_c) noexcept {
-  if (sector_map_.current && sector_map_.temperature_c == temperature_c) return;
-  const SensorParams p = active(base_, base_count_, temperature_c, state_);
-  const double dphi = wrap_deg(p.phase_shift_deg()) * kRadPerDeg;
-  sector_map_.offset_x = p.offset_x;
-  sector_map_.offset_y = p.offset_y;
-  sector_map_.inv_amplitude_x = 1.0 / p.amplitude_x;
-  sector_map_.inv_amplitude_y = 1.0 / p.amplitude_y;
-  sector_map_.tan_shift = std::tan(dphi);
-  sector_map_.inv_cos_shift = 1.0 / std::cos(dphi);
-  sector_map_.temperature_c = temperature_c;
-  sector_map_.current = true;
-}
-
 SensorParams RlsConicEstimator::params() const noexcept {
   return active(base_, base_count_, last_temperature_c_, state_);
 }
@@ -221,8 +223,8 @@ OnlineUpdate RlsConicEstimator::add(double x, double y, double temperature_c) no
   ++t_n_;
 
   // Sector from the corrected angle with the active parameters.
-  refresh_sector_map(t);
-  const SectorMap& map = sector_map_;
+  sector_map_.refresh(base_, base_count_, t, state_);
+  const detail::SectorMap& map = sector_map_;
   const double x1 = (x - map.offset_x) * map.inv_amplitude_x, y1 = (y - map.offset_y) * map.inv_amplitude_y;
   const double x3 = x1 * map.inv_cos_shift - y1 * map.tan_shift;
   const double psi = fast_atan2(y1, x3);

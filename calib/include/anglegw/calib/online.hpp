@@ -40,6 +40,20 @@ struct MinMaxOptions {
   OnlineBounds bounds;
 };
 
+namespace detail {
+// The active parameters (EOL at the temperature plus the online state) reduced to what sorting a
+// sample by its angle needs. They change only with the temperature and with an accepted update,
+// not per sample, so the estimators keep them instead of blending them per sample.
+struct SectorMap {
+  double offset_x = 0.0, offset_y = 0.0, inv_amplitude_x = 1.0, inv_amplitude_y = 1.0;
+  double tan_shift = 0.0, inv_cos_shift = 1.0;
+  double temperature_c = 0.0;
+  bool current = false;
+  void refresh(const std::array<TemperaturePoint, kMaxTemperaturePoints>& base, std::size_t base_count,
+               double temperature_c, const OnlineState& state) noexcept;
+};
+}  // namespace detail
+
 // The seed's method: min/max of x and y over a full turn give offsets and amplitudes; the magnitudes
 // M of the normalised signals at 45/135/225/315° give Δφ = 2·atan2(M45 − M135, M45 + M135) (M45 and
 // M225 averaged, M135 and M315 averaged). Window estimates are blended into the active set by IIR.
@@ -65,6 +79,7 @@ class MinMaxEstimator {
   std::array<double, 4> m_sum_{};
   std::array<std::uint32_t, 4> m_n_{};
   std::uint64_t sector_mask_ = 0;  // 36 sectors of 10°
+  detail::SectorMap map_{};
 };
 
 struct RlsOptions {
@@ -95,16 +110,7 @@ class RlsConicEstimator {
 
  private:
   OnlineUpdate try_update() noexcept;
-  void refresh_sector_map(double temperature_c) noexcept;
   void count_fresh_sectors() noexcept;
-  // The active parameters reduced to what sorting a sample into its sector needs; they change only
-  // with the temperature and with an accepted update, not per sample.
-  struct SectorMap {
-    double offset_x = 0.0, offset_y = 0.0, inv_amplitude_x = 1.0, inv_amplitude_y = 1.0;
-    double tan_shift = 0.0, inv_cos_shift = 1.0;
-    double temperature_c = 0.0;
-    bool current = false;
-  };
   struct Sector {
     std::array<double, 15> hh{};  // upper triangle of Σ h·hᵀ, h = (u², v², uv, u, v)
     std::array<double, 5> h{};    // Σ h (right-hand side: target 1)
@@ -121,7 +127,7 @@ class RlsConicEstimator {
   std::array<Sector, kMaxSectors> sectors_{};
   std::size_t last_sector_ = kMaxSectors;
   std::size_t fresh_sectors_ = 0;  // sectors with `fresh` set
-  SectorMap sector_map_{};
+  detail::SectorMap sector_map_{};
   double norm_ox_ = 0.0, norm_oy_ = 0.0, norm_scale_ = 1.0;  // u = (x − ox)/scale
   double t_min_ = 0.0, t_max_ = 0.0, t_sum_ = 0.0;
   std::uint64_t t_n_ = 0;
