@@ -206,6 +206,22 @@ inline WriteStatus codec_raw_of(const BoundMessage& m, std::size_t index, double
   return WriteStatus::kBadPayload;
 }
 
+// The value in the signal's own terms: the binding's inversion, gain and offset undone. Without
+// gain and offset (the usual binding) it is the value as it is: no division.
+inline double signal_value_of(const BoundRole& b, double value) {
+  const double signed_value = b.invert ? -value : value;
+  return b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
+}
+
+// The raw bits a compiled direct or magnitude binding writes for `value` (kOk or kSaturated), or
+// why there are none. The caller has checked that the role is bound and compiled.
+inline WriteStatus compiled_field_raw_bits(const BoundRole& b, const BoundMessage& m, double value,
+                                           std::uint64_t& raw_bits) {
+  const double v = signal_value_of(b, value);
+  return codec_raw_of(m, static_cast<std::size_t>(b.signal), b.kind == BindingKind::kMagnitude ? std::fabs(v) : v,
+                      raw_bits);
+}
+
 WriteStatus worst(WriteStatus a, WriteStatus b) {
   return static_cast<std::uint8_t>(a) >= static_cast<std::uint8_t>(b) ? a : b;
 }
@@ -774,7 +790,7 @@ std::optional<double> ResolvedRoles::read_general(Role r, std::span<const std::u
     return std::nullopt;
   }
   if (b.flag) {
-    return ((*primary != 0.0) != b.invert) ? 1.0 : 0.0;
+    return static_cast<double>(detail::flag_bit(*primary, b.invert));
   }
 
   double combined = *primary;
@@ -826,12 +842,7 @@ WriteStatus ResolvedRoles::compiled_raw_bits(Role r, double value, std::uint64_t
   if (!b.bound() || m == nullptr || b.flag || !plans_[static_cast<std::size_t>(r)].usable) {
     return WriteStatus::kUnbound;
   }
-  // Without gain and offset (the usual binding) the value is the DBC's as it is: no division.
-  const double signed_value = b.invert ? -value : value;
-  const double combined =
-      b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
-  return codec_raw_of(*m, static_cast<std::size_t>(b.signal),
-                      b.kind == BindingKind::kMagnitude ? std::fabs(combined) : combined, raw_bits);
+  return compiled_field_raw_bits(b, *m, value, raw_bits);
 }
 
 ResolvedRoles::Composer::Composer(const ResolvedRoles& roles, std::span<std::uint8_t> payload) noexcept
@@ -871,7 +882,7 @@ WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::ui
   }
   const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(r)];
   if (b.flag) {
-    const std::size_t bit = ((value != 0.0) != b.invert) ? 1 : 0;
+    const std::size_t bit = detail::flag_bit(value, b.invert);
     if (!plan.usable) {
       return put(*m, b.signal, static_cast<double>(bit), payload);
     }
@@ -881,16 +892,13 @@ WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::ui
 
   if (plan.usable) {  // kDirect or kMagnitude
     std::uint64_t raw_bits = 0;
-    const WriteStatus status = compiled_raw_bits(r, value, raw_bits);
+    const WriteStatus status = compiled_field_raw_bits(b, *m, value, raw_bits);
     if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) {
       detail::plan_insert(plan, payload, raw_bits);
     }
     return status;
   }
-  // Without gain and offset (the usual binding) the value is the DBC's as it is: no division.
-  const double signed_value = b.invert ? -value : value;
-  const double combined =
-      b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
+  const double combined = signal_value_of(b, value);
   switch (b.kind) {
     case BindingKind::kDirect:
       return put(*m, b.signal, combined, payload);

@@ -293,6 +293,10 @@ struct FieldPlan {
   [[nodiscard]] bool readable() const noexcept { return usable && unmultiplexed; }
 };
 
+// Which of a flag's two raw values a write of `value` stores: 1 when set, after the binding's
+// inversion.
+inline std::size_t flag_bit(double value, bool invert) noexcept { return ((value != 0.0) != invert) ? 1 : 0; }
+
 // The plan's window as a 64-bit word; bytes beyond a short payload read as 0. Callers hold
 // payload.size() >= end (reads) or >= message_length (writes), both beyond `window`.
 inline std::uint64_t plan_load(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
@@ -382,7 +386,7 @@ class ResolvedRoles {
     if (plan.readable() && payload.size() >= plan.end) {
       const double primary = detail::plan_physical(plan, payload);
       if (plan.flag) {
-        value = ((primary != 0.0) != plan.invert) ? 1.0 : 0.0;
+        value = static_cast<double>(detail::flag_bit(primary, plan.invert));
       } else {
         const double scaled = plan.gain * primary + plan.binding_offset;
         value = plan.invert ? -scaled : scaled;
@@ -403,7 +407,7 @@ class ResolvedRoles {
   WriteStatus write(Role role, double value, std::span<std::uint8_t> payload) const noexcept {
     const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(role)];
     if (plan.usable && plan.flag && std::isfinite(value) && payload.size() >= plan.message_length) {
-      const std::size_t bit = ((value != 0.0) != plan.invert) ? 1 : 0;
+      const std::size_t bit = detail::flag_bit(value, plan.invert);
       detail::plan_insert(plan, payload, plan.flag_raw[bit]);
       return plan.flag_status[bit];
     }
@@ -423,7 +427,7 @@ class ResolvedRoles {
     WriteStatus write(Role role, double value) noexcept {
       const detail::FieldPlan& plan = roles_.plans_[static_cast<std::size_t>(role)];
       if (plan.flag && held(plan) && std::isfinite(value)) {  // flags inline, as in write()
-        const std::size_t bit = ((value != 0.0) != plan.invert) ? 1 : 0;
+        const std::size_t bit = detail::flag_bit(value, plan.invert);
         insert(plan, plan.flag_raw[bit]);
         return plan.flag_status[bit];
       }
