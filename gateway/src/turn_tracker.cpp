@@ -17,6 +17,7 @@ std::int64_t turn_of(double angle_deg) {
 
 void TurnTracker::restore(const TurnState& state) {
   angle_deg_ = state.angle_deg;
+  single_deg_ = wrap_angle_deg(state.angle_deg);
   turn_count_ = state.turn_count;
   has_angle_ = true;
   check_pending_ = true;
@@ -28,6 +29,7 @@ void TurnTracker::mark_gap() {
 
 void TurnTracker::rebase(double single_deg) {
   angle_deg_ = wrap_angle_deg(single_deg);
+  single_deg_ = angle_deg_;
   turn_count_ = 0;
   has_angle_ = true;
   check_pending_ = false;
@@ -41,16 +43,19 @@ TurnTracker::Update TurnTracker::update(double single_deg) {
   if (!has_angle_) {
     // First start, or after the reset policy: turn 0.
     angle_deg_ = single;
+    turn_count_ = 0;
     has_angle_ = true;
     unknown_ = false;
   } else {
-    const double step = wrap_angle_deg(single - wrap_angle_deg(angle_deg_));
+    const double raw_step = single - single_deg_;  // both in (−180°, 180°]: |raw_step| < 360°
+    const double step = wrap_angle_deg(raw_step);
     if (check_pending_ && std::fabs(step) > 90.0) {
       unknown_ = true;
     }
     if (unknown_) {
       if (policy_ == TurnUnknownPolicy::kReset) {
         angle_deg_ = single;
+        single_deg_ = single;
         turn_count_ = 0;
         unknown_ = false;
         check_pending_ = false;
@@ -64,10 +69,23 @@ TurnTracker::Update TurnTracker::update(double single_deg) {
       result.angle_deg = angle_deg_;
       return result;
     }
-    angle_deg_ += step;
+    if (check_pending_) {
+      // After a restore or a gap: the turn from the angle itself (a stored count may disagree).
+      angle_deg_ += step;
+      turn_count_ = turn_of(angle_deg_);
+    } else {
+      // Within a stream a step crosses ±180° at most once: the turn moves by one, and the angle
+      // is that turn's window plus the single-turn angle (no division, no drift).
+      if (raw_step <= -180.0) {
+        ++turn_count_;
+      } else if (raw_step > 180.0) {
+        --turn_count_;
+      }
+      angle_deg_ = 360.0 * static_cast<double>(turn_count_) + single;
+    }
   }
   check_pending_ = false;
-  turn_count_ = turn_of(angle_deg_);
+  single_deg_ = single;
   result.angle_deg = angle_deg_;
   result.turn_changed = turn_count_ != turn_before;
   return result;

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <random>
 
 namespace anglegw::gateway {
 namespace {
@@ -65,6 +67,36 @@ TEST(TurnTracker, UnwrapsAcrossTurnsBothWays) {
   EXPECT_EQ(tracker.state().turn_count, -4);
 }
 
+TEST(TurnTracker, LongRandomWalkKeepsTheTurnWindowAndTheUnwrappedAngle) {
+  // Within a stream the turn moves by the ±180° crossings and the angle is rebuilt from it: it
+  // must stay the window of the angle (the restore path's definition) and follow the unwrapped
+  // truth without drift. Steps up to ±179°, some landing exactly on ±180°.
+  constexpr std::uint32_t kSeed = 20261218;
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> step_deg(-179.0, 179.0);
+  TurnTracker tracker;
+  double truth = 0.0;
+  tracker.update(0.0);
+  int on_edge = 0;
+  for (int i = 0; i < 1'000'000; ++i) {
+    double step = step_deg(rng);
+    // Now and then a step onto the window's closed end, 180° + k·360° exactly.
+    const double edge = 180.0 + 360.0 * std::floor((truth - 180.0) / 360.0 + 0.5);
+    if (i % 97 == 0 && std::fabs(edge - truth) <= 179.0) {
+      step = edge - truth;
+      ++on_edge;
+    }
+    truth += step;
+    const auto update = tracker.update(wrap_angle_deg(truth));
+    ASSERT_FALSE(update.turn_unknown);
+    const TurnState state = tracker.state();
+    ASSERT_NEAR(state.angle_deg, truth, 1e-6) << "seed " << kSeed << ", step " << i;
+    const auto window = static_cast<std::int64_t>(std::ceil((state.angle_deg - 180.0) / 360.0));
+    ASSERT_EQ(state.turn_count, window) << "seed " << kSeed << ", step " << i << ", angle " << state.angle_deg;
+  }
+  EXPECT_GT(on_edge, 5000);
+}
+
 TEST(TurnTracker, RestoreContinuesWithinNinetyDegrees) {
   TurnTracker tracker;
   tracker.restore({2, 725.0});
@@ -104,6 +136,20 @@ TEST(TurnTracker, ResetPolicyRebasesAndFlagsOnce) {
   const auto next = tracker.update(-99.0);
   EXPECT_FALSE(next.turn_unknown);
   EXPECT_NEAR(next.angle_deg, -99.0, 1e-9);
+}
+
+TEST(TurnTracker, AHalfTurnStepIsForwardAsTheWindowIsHalfOpen) {
+  // A step of exactly 180° is ambiguous; (−180°, 180°] reads it as +180°, across the edge too.
+  TurnTracker tracker;
+  tracker.update(0.0);
+  EXPECT_DOUBLE_EQ(tracker.update(180.0).angle_deg, 180.0);  // turn 0's closed end
+  const auto across = tracker.update(0.0);                    // 360°
+  EXPECT_DOUBLE_EQ(across.angle_deg, 360.0);
+  EXPECT_TRUE(across.turn_changed);
+  EXPECT_EQ(tracker.state().turn_count, 1);
+  EXPECT_DOUBLE_EQ(tracker.update(-180.0).angle_deg, 540.0);  // wraps to 180°: turn 1's closed end
+  EXPECT_DOUBLE_EQ(tracker.update(0.0).angle_deg, 720.0);
+  EXPECT_EQ(tracker.state().turn_count, 2);
 }
 
 TEST(TurnTracker, ReportsTurnChanges) {

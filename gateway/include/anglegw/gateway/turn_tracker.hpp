@@ -52,6 +52,7 @@ class TurnTracker {
   bool check_pending_ = false;   // next update must pass the ±90° rule against angle_deg_
   bool unknown_ = false;
   double angle_deg_ = 0.0;
+  double single_deg_ = 0.0;      // the last single-turn angle, (−180°, 180°]: what a step is from
   std::int64_t turn_count_ = 0;
 };
 
