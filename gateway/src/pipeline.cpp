@@ -179,6 +179,14 @@ void SensorPipeline::online_add(double x, double y, double temperature_c) noexce
   }
 }
 
+PipelineCounters SensorPipeline::counters() const noexcept {
+  PipelineCounters c = counters_;
+  c.e2e = input_checker_.counters();
+  c.e2e.resync += c.timeout_resyncs;
+  c.command_e2e = command_checker_.counters();
+  return c;
+}
+
 void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBuffer& out) noexcept {
   const std::int64_t now_ns = to_microsecond_grid(frame.timestamp_ns);
   ++counters_.received;
@@ -192,8 +200,6 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, OutputBu
     ++counters_.timeout_resyncs;
     input_error_.trigger(now_ns);
   }
-  counters_.e2e = input_checker_.counters();
-  counters_.e2e.resync += counters_.timeout_resyncs;
   input_error_.update(e2e.status, now_ns);
   signal_fault_ = false;
   last_sample_valid_ = false;
@@ -387,7 +393,6 @@ void SensorPipeline::process_command_frame(const protocol::Frame& frame, OutputB
   const std::int64_t now_ns = to_microsecond_grid(frame.timestamp_ns);
   ++counters_.commands;
   const protocol::E2eResult e2e = command_checker_.check(frame.payload(), now_ns);
-  counters_.command_e2e = command_checker_.counters();
   const double command_value = roles_->read(Role::kCommand, frame.payload()).value_or(-1.0);
   const double sequence = roles_->read(Role::kCommandSequence, frame.payload()).value_or(0.0);
   CommandResult result = CommandResult::kDone;
@@ -548,6 +553,7 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
   const auto payload = frame.payload();
   const int page = status_page_;
   status_page_ = (status_page_ + 1) % kStatusPages;
+  const protocol::E2eCounters e2e = counters().e2e;
   // Counters roll over modulo their signal width (the DBC says so).
   auto rolling = [&](Role role, std::uint64_t value) {
     const auto& bound = roles_->role(role);
@@ -571,15 +577,15 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
       break;
     case 2:
       rolling(Role::kDroppedFrames, counters_.dropped);
-      rolling(Role::kLostFrames, counters_.e2e.lost_frames);
+      rolling(Role::kLostFrames, e2e.lost_frames);
       break;
     case 3:
-      rolling(Role::kRejCrc, counters_.e2e.crc_error);
-      rolling(Role::kRejLength, counters_.e2e.length_error);
-      rolling(Role::kRejRepeated, counters_.e2e.repeated);
+      rolling(Role::kRejCrc, e2e.crc_error);
+      rolling(Role::kRejLength, e2e.length_error);
+      rolling(Role::kRejRepeated, e2e.repeated);
       break;
     case 4:
-      rolling(Role::kResyncs, counters_.e2e.resync);
+      rolling(Role::kResyncs, e2e.resync);
       rolling(Role::kSignalFaults, counters_.signal_faults);
       rolling(Role::kInputTimeouts, counters_.input_timeouts);
       break;
@@ -645,6 +651,8 @@ void SensorPipeline::adopt_runtime_state(const SensorPipeline& previous) noexcep
   sealers_ = previous.sealers_;
   // The E2E history carries over only when the message's protection did not change.
   if (previous.input_->key() == input_->key()) input_checker_ = previous.input_checker_;
+  if (previous.command_ && command_ && previous.command_->key() == command_->key())
+    command_checker_ = previous.command_checker_;
   if (previous.corrector_ && corrector_ && !previous.has_eol_ && !has_eol_) {
     corrector_ = previous.corrector_;
   }

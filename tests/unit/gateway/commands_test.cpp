@@ -215,6 +215,27 @@ TEST(Commands, CommandWithABadCrcIsRefusedE2e) {
   EXPECT_EQ(counters.commands_refused, 1u);
 }
 
+TEST(Commands, ACommandReplayedAfterAReloadIsRefusedAsRepeated) {
+  // SIGHUP keeps the command E2E history (the protection did not change): a frame captured before
+  // the reload and sent again after it is a repeat, not a fresh start.
+  test::TempDir dir;
+  auto simulator = make_simulator(at_rest(40.0, 0.5, 25));
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  harness.run(simulator);
+  const std::int64_t t = harness.outputs.back().timestamp_ns;
+  protocol::Frame command = harness.command(1, kClearZero, 7, t + 1000);
+  harness.feed(command);
+  ASSERT_TRUE(harness.gateway().reload(config_in(dir)));
+  command.timestamp_ns = t + 2000;
+  harness.feed(command);
+  ASSERT_EQ(harness.acks[0].size(), 2u);
+  EXPECT_EQ(harness.acks[0][0].result, kDone);
+  EXPECT_EQ(harness.acks[0][1].result, static_cast<int>(CommandResult::kRefusedE2e));
+  EXPECT_EQ(harness.gateway().pipelines()[0].counters().command_e2e.repeated, 1u);
+}
+
 TEST(Commands, DisabledCommandsAreRefused) {
   test::TempDir dir;
   auto simulator = make_simulator(at_rest(80.0, 1.0, 25));

@@ -111,7 +111,8 @@ class SensorPipeline {
   void set_bus_state(BusStateValue state) noexcept { bus_state_ = state; }
   void add_dropped(std::uint64_t frames) noexcept { counters_.dropped += frames; }
 
-  [[nodiscard]] const PipelineCounters& counters() const noexcept { return counters_; }
+  // A snapshot: the E2E counts come from the checkers, so the frame path copies none of them.
+  [[nodiscard]] PipelineCounters counters() const noexcept;
   [[nodiscard]] const PersistState& persist_state() const noexcept { return persist_; }
   // The store content for a save (EOL sets from start-up plus the current state).
   [[nodiscard]] calib::SensorCalibration calibration_for_store() const;
@@ -236,7 +237,7 @@ class SensorPipeline {
   int params_page_ = 0;
 
   BusStateValue bus_state_ = BusStateValue::kErrorActive;
-  PipelineCounters counters_;
+  PipelineCounters counters_;  // e2e and command_e2e unused: counters() takes them from the checkers
   PersistState persist_;
   SaveFunction save_function_ = nullptr;
   void* save_context_ = nullptr;
