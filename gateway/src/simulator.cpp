@@ -23,8 +23,13 @@ constexpr std::int64_t kNsPerUs = 1000;
 constexpr double kNsPerS = 1e9;
 constexpr std::size_t kMaxSignals = 64;
 
-// Seconds to whole microseconds, in ns.
+// Seconds to whole microseconds, in ns. Clamped to ±1e9 s (a hundred times the longest run, so no
+// time the simulation reaches changes) because a config may say 1e300 and the sums and products
+// of these times must stay inside int64.
 std::int64_t to_ns_us(double seconds) {
+  constexpr double kLimitS = 1e9;
+  if (!(seconds > -kLimitS)) seconds = -kLimitS;
+  if (!(seconds < kLimitS)) seconds = kLimitS;
   return static_cast<std::int64_t>(std::llround(seconds * 1e6)) * kNsPerUs;
 }
 double to_s(std::int64_t ns) { return static_cast<double>(ns) / kNsPerS; }
@@ -560,6 +565,7 @@ std::string validate(const SimulatorConfig& c) {
   if (!positive(c.rate_hz) || c.rate_hz > 100'000.0) return "rate_hz must be in (0, 100000]";
   if (!finite(c.duration_s) || c.duration_s < 0.0 || c.duration_s > 1e7) return "duration_s must be in [0, 1e7]";
   if (c.sensor != 1 && c.sensor != 2) return "sensor must be 1 or 2";
+  if (c.epoch_ns < 0 || c.epoch_ns > kMaxEpochNs) return "the epoch must lie in [0, 4e9] seconds (1970 to 2096)";
   const SensorModelConfig& s = c.sensor_model;
   if (s.adc_bits < 2 || s.adc_bits > 16) return "adc_bits must be in 2..16";
   if (!finite(s.noise_sigma) || s.noise_sigma < 0.0) return "noise_sigma must be >= 0";

@@ -224,7 +224,15 @@ Result<SimulatorConfig, std::string> parse_simulator_config(std::string_view tom
     if (const toml::table* t = subtable(root, "simulator", error); t != nullptr && t->get("epoch_s") != nullptr)
       has_epoch = true;
     r.get("epoch_s", epoch_s);
-    if (has_epoch) c.epoch_ns = static_cast<std::int64_t>(std::llround(epoch_s * 1e6)) * 1000;
+    if (has_epoch) {
+      // Checked before the conversion: a cast of a value beyond int64 is undefined behaviour.
+      if (!(epoch_s >= 0.0 && epoch_s <= static_cast<double>(kMaxEpochNs) * 1e-9)) {
+        if (error.empty()) error = fmt::format("simulator.epoch_s = {} is outside [0, {:.0f}] seconds", epoch_s,
+                                               static_cast<double>(kMaxEpochNs) * 1e-9);
+      } else {
+        c.epoch_ns = static_cast<std::int64_t>(std::llround(epoch_s * 1e6)) * 1000;
+      }
+    }
     r.get("dbc", c.dbc_path);
   }
   {

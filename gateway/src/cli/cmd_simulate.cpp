@@ -354,7 +354,8 @@ void register_simulate(CLI::App& app, int& exit_code) {
   cmd->add_option("--output", o.output, "write a candump log (-: stdout), as fast as possible");
   cmd->add_option("--log-iface", o.log_iface, "interface name written in the log (default vcan0)");
   f.epoch = cmd->add_option("--epoch", o.epoch_s,
-                            "timestamp of t = 0 in seconds since 1970 (default 1700000000 for logs, now for --iface)");
+                            "timestamp of t = 0 in seconds since 1970 (default 1700000000 for logs, now for --iface)")
+                ->check(CLI::Range(0.0, static_cast<double>(gateway::kMaxEpochNs) * 1e-9));
   cmd->add_option("--truth", o.truth, "write the truth CSV: timestamp_s,angle_deg,x_raw,y_raw,temperature_c,...");
   cmd->add_flag("--json", o.json, "print the summary as one JSON line");
   f.motion = cmd->add_option("--motion", o.motion, "standstill|constant|sine|steps|random");

@@ -593,6 +593,30 @@ TEST(SimulatorTest, RejectsInvalidConfigs) {
   c.faults.push_back({FaultKind::kCounterGap, 1.0, 16, 0.0, 1});
   EXPECT_FALSE(Simulator::create(c, shipped_db()).has_value());
   c = {};
+  c.epoch_ns = -1;
+  EXPECT_FALSE(Simulator::create(c, shipped_db()).has_value());
+  c.epoch_ns = kMaxEpochNs + 1000;
+  EXPECT_FALSE(Simulator::create(c, shipped_db()).has_value());
+  c.epoch_ns = kMaxEpochNs;
+  EXPECT_TRUE(Simulator::create(c, shipped_db()).has_value());
+  // Found by gateway_config_fuzz: an epoch_s beyond int64 nanoseconds overflowed on conversion.
+  for (const char* epoch : {"17170000000000000", "-1", "nan", "inf", "4000000001"}) {
+    const auto parsed = parse_simulator_config(std::string("[simulator]\nepoch_s = ") + epoch + "\n");
+    ASSERT_FALSE(parsed.has_value()) << epoch;
+    EXPECT_NE(parsed.error().find("epoch_s"), std::string::npos) << parsed.error();
+  }
+  EXPECT_TRUE(parse_simulator_config("[simulator]\nepoch_s = 4000000000\n").has_value());
+  // Found by gateway_config_fuzz: a dwell of 1e104 s overflowed the nanosecond conversion. Times
+  // beyond any run now act as "never" within it.
+  auto long_dwell = parse_simulator_config("[simulator]\nduration_s = 1\n[bench]\nmode = \"stepping\"\ndwell_s = 1e104\n");
+  ASSERT_TRUE(long_dwell.has_value()) << long_dwell.error();
+  auto bench = Simulator::create(long_dwell.value(), shipped_db());
+  ASSERT_TRUE(bench.has_value()) << bench.error();
+  SimFrame frame;
+  int frames = 0;
+  while (bench->next(frame)) ++frames;
+  EXPECT_GT(frames, 1000);  // one second of sensor frames at 1 kHz, plus the bench's references
+  c = {};
   auto db = dbc::parse_string("VERSION \"\"\nBU_: A\nBO_ 1 OTHER: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\n");
   ASSERT_TRUE(db.has_value());
   auto sim = Simulator::create(c, std::move(db).value());
@@ -816,6 +840,7 @@ TEST(SimulateCliTest, ConfigFileAndFlagsAndErrors) {
   EXPECT_EQ(run_cli("--duration 1 2> /dev/null"), 2);                                     // no output
   EXPECT_EQ(run_cli("--output " + log.string() + " --fault oops@1 2> /dev/null"), 2);
   EXPECT_EQ(run_cli("--output " + log.string() + " --sensor 3 2> /dev/null"), 2);
+  EXPECT_EQ(run_cli("--output " + log.string() + " --epoch 1e13 2> /dev/null"), 2);
   std::ofstream(cfg) << "[sensor]\nnot_a_key = 1\n";
   EXPECT_EQ(run_cli("--config " + cfg.string() + " --output " + log.string() + " 2> /dev/null"), 1);
   EXPECT_EQ(run_cli("--output /nonexistent-dir/x.log 2> /dev/null"), 3);

@@ -169,12 +169,16 @@ enum SensorStatus : std::uint8_t {
   kStatusAdcSaturated = 4,
 };
 
+// The latest epoch a simulation may start at (2096): the longest run (1e7 s) after it still fits
+// the int64 nanosecond timestamps.
+inline constexpr std::int64_t kMaxEpochNs = 4'000'000'000'000'000'000;
+
 struct SimulatorConfig {
   std::uint64_t seed = 1;
   double rate_hz = 1000.0;    // SENSOR_RAW rate
   double duration_s = 10.0;   // simulated seconds: frames with t < duration_s
   int sensor = 1;             // 1: SENSOR_RAW / REF_ANGLE, 2: SENSOR_RAW_2 / REF_ANGLE_2
-  std::int64_t epoch_ns = 1'700'000'000'000'000'000;  // timestamp of t = 0 (rounded to µs)
+  std::int64_t epoch_ns = 1'700'000'000'000'000'000;  // timestamp of t = 0 (rounded to µs), <= kMaxEpochNs
   std::string dbc_path;       // empty: the shipped dbc/anglegw.dbc (used by load_simulator_dbc)
   SensorModelConfig sensor_model;
   TemperatureConfig temperature;
