@@ -1,29 +1,29 @@
-// libFuzzer target: the gateway's pipeline (shipped DBC, real Gateway, no sockets) on frame
-// sequences the input describes. SENSOR_RAW frames are sealed with a valid counter and CRC, so
-// the fuzzer reaches the calibration, plausibility, online adaptation, turn and rate code instead
-// of stopping at the E2E check; some records break the seal or the payload on purpose.
+// libFuzzer target: one sensor's pipeline (shipped DBC, real SensorPipeline, no sockets or files)
+// with a calibration store and a frame sequence the input describes. SENSOR_RAW frames are sealed
+// with a valid counter and CRC, so the fuzzer reaches the calibration, plausibility, online
+// adaptation, turn and rate code instead of stopping at the E2E check; some records break the
+// seal or the payload on purpose. The store content is anything parse_calibration() accepts:
+// built from the input, written and parsed back, so odd but storable values (tiny amplitudes,
+// huge offsets and harmonics, online deltas, turn states) reach the pipeline as a real store would.
 //
-// Input: byte 0 picks the set-up (store with the truth calibration or none, event or cyclic
-// output, online method); then 8-byte records:
+// Input: byte 0 picks the set-up (store or none, event or cyclic output, online method, stuck
+// detection, turn policy); with a store, a 96-byte calibration block follows; then 8-byte records:
 //   kind, dt (µs, 16 bits), x (int16), y (int16), temperature/status byte.
 // Invariants: no crash, no sanitizer report; never more frames than the output buffer holds;
 // every ANGLE_OUT that says ANGLE_VALID = 1 carries a finite angle inside ANGLE's range.
-
-#include <unistd.h>
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
 
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/gateway.hpp"
-#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/gateway/pipeline.hpp"
 #include "anglegw/protocol/roles.hpp"
 
 namespace {
@@ -33,8 +33,6 @@ using namespace anglegw;
 struct Fixture {
   std::unique_ptr<gateway::LoadedDbc> dbc;
   std::optional<protocol::ResolvedRoles> roles;
-  std::filesystem::path dir;
-  std::filesystem::path store;  // the simulator's truth at 25 °C
   double angle_min = 0.0, angle_max = 0.0;
 
   Fixture() {
@@ -53,24 +51,6 @@ struct Fixture {
     if (angle == nullptr) std::abort();
     angle_min = angle->minimum;
     angle_max = angle->maximum;
-
-    std::string pattern = (std::filesystem::temp_directory_path() / "anglegw-fuzz-XXXXXX").string();
-    if (mkdtemp(pattern.data()) == nullptr) std::abort();
-    dir = pattern;
-    store = dir / "calib.json";
-    calib::SensorCalibration calibration;
-    calibration.sensor_id = "1";
-    calib::EolRecord record;
-    record.method = "manual";
-    record.temperature_c = 25.0;
-    record.date = "2026-12-18T00:00:00Z";
-    record.params = gateway::SensorModelConfig::default_params();
-    calibration.eol.push_back(record);
-    if (!calib::save_calibration(store, calibration)) std::abort();
-  }
-  ~Fixture() {
-    std::error_code ignored;
-    std::filesystem::remove_all(dir, ignored);
   }
 };
 
@@ -98,39 +78,105 @@ std::int16_t read_i16(const std::uint8_t* p) {
   return v;
 }
 
+// Reads the calibration block: every number from a few bytes, over magnitudes from 2^-40 to 2^40.
+class BlockReader {
+ public:
+  explicit BlockReader(const std::uint8_t* bytes) : p_(bytes) {}
+  double scaled() {  // int16 mantissa · 2^(exponent byte mod 81 − 40)
+    const double m = read_i16(p_);
+    const int e = static_cast<int>(p_[2] % 81) - 40;
+    p_ += 3;
+    return std::ldexp(m, e);
+  }
+  double small(double unit) {  // int16 · unit
+    const double v = read_i16(p_) * unit;
+    p_ += 2;
+    return v;
+  }
+  std::uint8_t byte() { return *p_++; }
+
+ private:
+  const std::uint8_t* p_;
+};
+
+constexpr std::size_t kCalibrationBlock = 96;
+
+// A storable calibration from the block, or nullopt when parse_calibration() refuses it.
+std::optional<calib::SensorCalibration> calibration_from(const std::uint8_t* block) {
+  BlockReader in(block);
+  calib::SensorCalibration c;
+  c.sensor_id = "1";
+  const int sets = 1 + in.byte() % 3;
+  for (int i = 0; i < sets; ++i) {  // 1 + 3 · 23 bytes
+    calib::EolRecord r;
+    r.method = "manual";
+    r.date = "2026-12-18T00:00:00Z";
+    r.temperature_c = static_cast<double>(static_cast<std::int8_t>(in.byte()));
+    r.params.offset_x = in.scaled();
+    r.params.offset_y = in.scaled();
+    r.params.amplitude_x = std::fabs(in.scaled());
+    r.params.amplitude_y = std::fabs(in.scaled());
+    r.params.phase_x_deg = in.small(0.01);
+    r.params.phase_y_deg = in.small(0.01);
+    r.params.harmonics[2].x_cos = in.scaled();
+    r.params.harmonics[3].y_sin = in.scaled();
+    c.eol.push_back(r);
+  }
+  c.online.valid = (in.byte() & 1) != 0;  // 16 bytes
+  c.online.temperature_c = static_cast<double>(static_cast<std::int8_t>(in.byte()));
+  c.online.d_offset_x = in.scaled();
+  c.online.d_offset_y = in.scaled();
+  c.online.d_amplitude_x = in.scaled();
+  c.online.d_amplitude_y = in.scaled();
+  c.online.d_phase_shift_deg = in.small(0.003);
+  c.has_turn_state = (in.byte() & 1) != 0;  // 10 bytes
+  c.turn_count = static_cast<std::int64_t>(in.small(1.0));
+  c.angle_deg = in.small(0.1);
+  c.zero_offset_deg = in.small(0.1);
+  auto parsed = calib::parse_calibration(calib::serialize_calibration(c));
+  if (!parsed) return std::nullopt;
+  return std::move(parsed.value());
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (size < 1 || size > 8 * 4096 + 1) return 0;
+  if (size < 1 || size > 8 * 4096 + 1 + kCalibrationBlock) return 0;
   const Fixture& f = fixture();
-
-  gateway::GatewayConfig config;
   const std::uint8_t setup = data[0];
-  config.calib_path = (setup & 1) ? f.store.string() : (f.dir / "none.json").string();
-  gateway::SensorConfig& sensor = config.sensors[0];
+  std::size_t at = 1;
+  std::optional<calib::SensorCalibration> stored;
+  if (setup & 1) {
+    if (size < at + kCalibrationBlock) return 0;
+    stored = calibration_from(data + at);
+    if (!stored) return 0;  // not a store the gateway could ever load
+    at += kCalibrationBlock;
+  }
+
+  gateway::SensorConfig sensor;
   sensor.mode = (setup & 2) ? gateway::OutputMode::kCyclic : gateway::OutputMode::kEvent;
   sensor.online = static_cast<gateway::OnlineMethod>((setup >> 2) % 3);
   sensor.stuck_frames = (setup & 0x20) ? 3 : 100;
   sensor.turn_unknown_policy = (setup & 0x40) ? gateway::TurnUnknownPolicy::kReset : gateway::TurnUnknownPolicy::kHold;
-  auto created = gateway::Gateway::create(config, [](const std::string&, bool) {}, /*persist=*/false);
-  if (!created) std::abort();  // the shipped DBC and a valid config always build
-  gateway::Gateway& gw = *created.value();
-
   const protocol::ResolvedRoles& roles = *f.roles;
+  auto created = gateway::SensorPipeline::create(sensor, roles, stored);
+  if (!created) return 0;  // a refused store is reported at start-up, not run
+  gateway::SensorPipeline& pipeline = created.value();
+
   protocol::E2eSealer sensor_sealer(roles.message(protocol::MessageSlot::kSensorRaw)->e2e);
   protocol::E2eSealer command_sealer(roles.message(protocol::MessageSlot::kCalibCmd)->e2e);
   std::int64_t now_ns = 1'700'000'000'000'000'000;
   gateway::OutputBuffer out;
 
-  for (std::size_t at = 1; at + 8 <= size; at += 8) {
+  for (; at + 8 <= size; at += 8) {
     const std::uint8_t* r = data + at;
     const std::uint8_t kind = r[0] & 7;
     now_ns += static_cast<std::int64_t>(r[1] | (r[2] << 8)) * 1000;
     const double x = read_i16(r + 3), y = read_i16(r + 5);
     const std::uint8_t extra = r[7];
 
-    while (gw.next_deadline_ns() <= now_ns) {
-      gw.tick(gw.next_deadline_ns(), out);
+    while (pipeline.next_deadline_ns() <= now_ns) {
+      pipeline.on_tick(pipeline.next_deadline_ns(), out);
       check_outputs(f, out);
     }
     protocol::Frame frame;
@@ -154,9 +200,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (kind == 4 && (extra & 0x80)) sensor_sealer.set_next_counter(static_cast<std::uint8_t>(extra & 0x0F));
     }
     frame.timestamp_ns = now_ns;
-    gw.process(frame, out);
+    if (!pipeline.accepts(frame)) std::abort();  // every frame built here is the sensor's input
+    pipeline.on_frame(frame, out);
     check_outputs(f, out);
-    gw.persist(now_ns);
   }
   return 0;
 }

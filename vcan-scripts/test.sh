@@ -95,7 +95,10 @@ if build asan; then
     work="$logs/fuzz-$name"; mkdir -p "$work/corpus"
     seeds=("$work/corpus")
     [ -d "fuzz/corpus/$name" ] && seeds+=("fuzz/corpus/$name")
-    case "$name" in dbc_*) [ -d ../shared/dbc-corpus/cantools ] && seeds+=(../shared/dbc-corpus/cantools) ;; esac
+    case "$name" in
+      dbc_*) [ -d ../shared/dbc-corpus/cantools ] && seeds+=(../shared/dbc-corpus/cantools) ;;
+      gateway_config_fuzz) seeds+=(gateway/configs) ;;
+    esac
     ( "$fuzzer" -max_total_time="$fuzz_seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/" \
         "${seeds[@]}" > "$work/log" 2>&1 && echo "fuzz $name: ok, $(grep -o 'stat::number_of_executed_units: [0-9]*' "$work/log" | awk '{print $2}') runs" \
       || { echo "fuzz $name: FAILED"; fuzz_failure_report "$work"; exit 1; } ) &
