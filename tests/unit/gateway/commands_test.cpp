@@ -32,6 +32,20 @@ GatewayConfig config_in(const test::TempDir& dir) {
   return config;
 }
 
+// A gateway on a fresh store that holds the simulator's truth at 25 °C, as after an EOL run.
+struct CalibratedGateway {
+  explicit CalibratedGateway(Simulator sim)
+      : simulator(std::move(sim)),
+        stored(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})).has_value()),
+        harness(config_in(dir)) {}
+  [[nodiscard]] bool ready() const { return stored && harness.ok(); }
+
+  test::TempDir dir;
+  Simulator simulator;
+  bool stored;
+  GatewayHarness harness;
+};
+
 SimulatorConfig at_rest(double angle_deg, double duration_s, std::uint64_t seed) {
   SimulatorConfig config;
   config.seed = seed;
@@ -120,11 +134,10 @@ double mean_angle(const std::vector<test::AngleOut>& out, std::size_t from, std:
 }
 
 TEST(Commands, SetZeroAtRestIsDoneAndZeroesTheAngle) {
-  test::TempDir dir;
-  auto simulator = make_simulator(at_rest(37.0, 1.0, 21));
-  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayHarness harness(config_in(dir));
-  ASSERT_TRUE(harness.ok());
+  CalibratedGateway run(make_simulator(at_rest(37.0, 1.0, 21)));
+  ASSERT_TRUE(run.ready());
+  Simulator& simulator = run.simulator;
+  GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.5, kSetZero, 42}});
   ASSERT_EQ(harness.acks[0].size(), 1u);
   EXPECT_EQ(harness.acks[0][0].command, kSetZero);
@@ -145,7 +158,7 @@ TEST(Commands, SetZeroAtRestIsDoneAndZeroesTheAngle) {
   EXPECT_NEAR(*zero, 37.0, 0.1);
   EXPECT_NEAR(harness.gateway().pipelines()[0].persist_state().zero_offset_deg, 37.0, 0.1);
   harness.gateway().flush_stores();
-  auto stored = calib::load_calibration(dir.path() / "calib.json");
+  auto stored = calib::load_calibration(run.dir.path() / "calib.json");
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_NEAR(stored->calibration.zero_offset_deg, 37.0, 0.1);
   EXPECT_EQ(harness.crc_failures, 0);
@@ -153,11 +166,10 @@ TEST(Commands, SetZeroAtRestIsDoneAndZeroesTheAngle) {
 }
 
 TEST(Commands, SetZeroWhileTurningIsRefusedAndChangesNothing) {
-  test::TempDir dir;
-  auto simulator = make_simulator(turning(30.0, 1.5, 22));  // 30 °/s: above the 5 °/s guard
-  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayHarness harness(config_in(dir));
-  ASSERT_TRUE(harness.ok());
+  CalibratedGateway run(make_simulator(turning(30.0, 1.5, 22)));  // 30 °/s: above the 5 °/s guard
+  ASSERT_TRUE(run.ready());
+  Simulator& simulator = run.simulator;
+  GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.7, kSetZero, 7}});
   ASSERT_EQ(harness.acks[0].size(), 1u);
   EXPECT_EQ(harness.acks[0][0].command, kSetZero);
@@ -177,11 +189,10 @@ TEST(Commands, SetZeroWhileTurningIsRefusedAndChangesNothing) {
 }
 
 TEST(Commands, SetZeroBelowTheRateGuardIsDone) {
-  test::TempDir dir;
-  auto simulator = make_simulator(turning(2.0, 1.0, 23));  // 2 °/s: creeping, below 5 °/s
-  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayHarness harness(config_in(dir));
-  ASSERT_TRUE(harness.ok());
+  CalibratedGateway run(make_simulator(turning(2.0, 1.0, 23)));  // 2 °/s: creeping, below 5 °/s
+  ASSERT_TRUE(run.ready());
+  Simulator& simulator = run.simulator;
+  GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.5, kSetZero, 8}});
   ASSERT_EQ(harness.acks[0].size(), 1u);
   EXPECT_EQ(harness.acks[0][0].result, kDone);
@@ -193,11 +204,10 @@ TEST(Commands, SetZeroBelowTheRateGuardIsDone) {
 }
 
 TEST(Commands, CommandWithABadCrcIsRefusedE2e) {
-  test::TempDir dir;
-  auto simulator = make_simulator(at_rest(-120.0, 1.0, 24));
-  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayHarness harness(config_in(dir));
-  ASSERT_TRUE(harness.ok());
+  CalibratedGateway run(make_simulator(at_rest(-120.0, 1.0, 24)));
+  ASSERT_TRUE(run.ready());
+  Simulator& simulator = run.simulator;
+  GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.4, kSetZero, 1, true}, {0.7, kSetZero, 2}});
   ASSERT_EQ(harness.acks[0].size(), 2u);
   EXPECT_EQ(harness.acks[0][0].sequence, 1);
@@ -218,16 +228,15 @@ TEST(Commands, CommandWithABadCrcIsRefusedE2e) {
 TEST(Commands, ACommandReplayedAfterAReloadIsRefusedAsRepeated) {
   // SIGHUP keeps the command E2E history (the protection did not change): a frame captured before
   // the reload and sent again after it is a repeat, not a fresh start.
-  test::TempDir dir;
-  auto simulator = make_simulator(at_rest(40.0, 0.5, 25));
-  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayHarness harness(config_in(dir));
-  ASSERT_TRUE(harness.ok());
+  CalibratedGateway run(make_simulator(at_rest(40.0, 0.5, 25)));
+  ASSERT_TRUE(run.ready());
+  Simulator& simulator = run.simulator;
+  GatewayHarness& harness = run.harness;
   harness.run(simulator);
   const std::int64_t t = harness.outputs.back().timestamp_ns;
   protocol::Frame command = harness.command(1, kClearZero, 7, t + 1000);
   harness.feed(command);
-  ASSERT_TRUE(harness.gateway().reload(config_in(dir)));
+  ASSERT_TRUE(harness.gateway().reload(config_in(run.dir)));
   command.timestamp_ns = t + 2000;
   harness.feed(command);
   ASSERT_EQ(harness.acks[0].size(), 2u);
@@ -259,11 +268,10 @@ TEST(Commands, DisabledCommandsAreRefused) {
 }
 
 TEST(Commands, ClearZeroRestoresTheAngle) {
-  test::TempDir dir;
-  auto simulator = make_simulator(at_rest(37.0, 1.2, 26));
-  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayHarness harness(config_in(dir));
-  ASSERT_TRUE(harness.ok());
+  CalibratedGateway run(make_simulator(at_rest(37.0, 1.2, 26)));
+  ASSERT_TRUE(run.ready());
+  Simulator& simulator = run.simulator;
+  GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.4, kSetZero, 3}, {0.8, kClearZero, 4}});
   ASSERT_EQ(harness.acks[0].size(), 2u);
   EXPECT_EQ(harness.acks[0][0].result, kDone);
@@ -280,7 +288,7 @@ TEST(Commands, ClearZeroRestoresTheAngle) {
   ASSERT_TRUE(zero.has_value());
   EXPECT_EQ(*zero, 0.0);
   harness.gateway().flush_stores();
-  auto stored = calib::load_calibration(dir.path() / "calib.json");
+  auto stored = calib::load_calibration(run.dir.path() / "calib.json");
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_EQ(stored->calibration.zero_offset_deg, 0.0);
 }
