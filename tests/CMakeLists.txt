@@ -8,6 +8,9 @@ target_compile_definitions(anglegw_test_support INTERFACE
   ANGLEGW_TEST_SHARED_DIR="${ANGLEGW_SHARED_DIR}"
   ANGLEGW_TEST_CLI="${CMAKE_BINARY_DIR}/bin/anglegw")
 target_link_libraries(anglegw_test_support INTERFACE GTest::gtest_main GTest::gmock)
+# The tests' own code needs no -O2 (the libraries under test keep the preset's flags): -O1 saves a
+# fifth of their compile time in the time-bound CI presets. Last on the command line, so it wins.
+target_compile_options(anglegw_test_support INTERFACE $<$<CONFIG:Release>:-O1>)
 
 # One unit-test binary per library folder; tests named after the component they test.
 foreach(component dbc protocol calib gateway)
