@@ -4,8 +4,11 @@
 
 #include <fmt/format.h>
 
+#include <limits>
 #include <optional>
 #include <set>
+
+#include "toml_integer.hpp"
 
 namespace anglegw::gateway {
 namespace {
@@ -50,8 +53,11 @@ class ConfigReader {
   }
   void read(const toml::table& table, std::string_view key, int& out) {
     if (const auto* node = table.get(key)) {
-      if (auto value = node->value<std::int64_t>()) out = static_cast<int>(*value);
-      else fail(*node, fmt::format("'{}' must be an integer", key));
+      const auto value = integer_of(*node);
+      if (value && *value >= std::numeric_limits<int>::min() && *value <= std::numeric_limits<int>::max())
+        out = static_cast<int>(*value);
+      else
+        fail(*node, fmt::format("'{}' must be an integer", key));
     }
   }
   template <typename Enum>

@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 
 #include "anglegw/gateway/simulator.hpp"
+#include "toml_integer.hpp"
 
 namespace anglegw::gateway {
 
@@ -60,7 +61,7 @@ class TableReader {
   void get(std::string_view key, int& out) {
     const toml::node* n = node(key);
     if (n == nullptr) return;
-    if (auto v = n->value<std::int64_t>(); v && n->is_integer() && *v >= -1'000'000'000 && *v <= 1'000'000'000)
+    if (const auto v = integer_of(*n); v && *v >= -1'000'000'000 && *v <= 1'000'000'000)
       out = static_cast<int>(*v);
     else
       fail(fmt::format("'{}' must be an integer", key));
@@ -68,7 +69,7 @@ class TableReader {
   void get(std::string_view key, std::uint32_t& out) {
     const toml::node* n = node(key);
     if (n == nullptr) return;
-    if (auto v = n->value<std::int64_t>(); v && n->is_integer() && *v >= 0 && *v <= 0xFFFFFFFF)
+    if (const auto v = integer_of(*n); v && *v >= 0 && *v <= 0xFFFFFFFF)
       out = static_cast<std::uint32_t>(*v);
     else
       fail(fmt::format("'{}' must be a non-negative integer", key));
@@ -76,7 +77,7 @@ class TableReader {
   void get(std::string_view key, std::uint64_t& out) {
     const toml::node* n = node(key);
     if (n == nullptr) return;
-    if (auto v = n->value<std::int64_t>(); v && n->is_integer() && *v >= 0)
+    if (const auto v = integer_of(*n); v && *v >= 0)
       out = static_cast<std::uint64_t>(*v);
     else
       fail(fmt::format("'{}' must be a non-negative integer", key));

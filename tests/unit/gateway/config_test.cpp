@@ -1,4 +1,5 @@
 #include "anglegw/gateway/config.hpp"
+#include "anglegw/gateway/simulator.hpp"
 
 #include <gtest/gtest.h>
 
@@ -55,6 +56,17 @@ TEST(Config, ErrorsNameFileLineAndColumn) {
 
   const auto twice = parse_config("[[sensor]]\nnumber = 1\n[[sensor]]\nnumber = 1\n", "twice.toml");
   ASSERT_FALSE(twice);
+
+  // An integer key takes only an integer that fits: toml++ would cast a float (UB beyond int64,
+  // found by gateway_config_fuzz) and a cast to int would wrap.
+  for (const char* value : {"3.1e66", "100.0", "4294967296"}) {
+    const auto wide = parse_config(std::string("[[sensor]]\nstuck_frames = ") + value + "\n", "int.toml");
+    ASSERT_FALSE(wide) << value;
+    EXPECT_NE(wide.error().message.find("'stuck_frames' must be an integer"), std::string::npos) << wide.error().message;
+  }
+  const auto simulated = parse_simulator_config("[bench]\npositions = 3.1e66\n");
+  ASSERT_FALSE(simulated);
+  EXPECT_NE(simulated.error().find("'positions' must be an integer"), std::string::npos) << simulated.error();
 }
 
 TEST(Config, SensorTwoStoreLivesBesideSensorOne) {
