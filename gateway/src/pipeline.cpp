@@ -179,10 +179,15 @@ void SensorPipeline::online_add(double x, double y, double temperature_c) noexce
   }
 }
 
+protocol::E2eCounters SensorPipeline::input_e2e_counters() const noexcept {
+  protocol::E2eCounters e2e = input_checker_.counters();
+  e2e.resync += counters_.timeout_resyncs;
+  return e2e;
+}
+
 PipelineCounters SensorPipeline::counters() const noexcept {
   PipelineCounters c = counters_;
-  c.e2e = input_checker_.counters();
-  c.e2e.resync += c.timeout_resyncs;
+  c.e2e = input_e2e_counters();
   c.command_e2e = command_checker_.counters();
   return c;
 }
@@ -553,7 +558,7 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
   const auto payload = frame.payload();
   const int page = status_page_;
   status_page_ = (status_page_ + 1) % kStatusPages;
-  const protocol::E2eCounters e2e = counters().e2e;
+  const protocol::E2eCounters e2e = input_e2e_counters();
   // Counters roll over modulo their signal width (the DBC says so).
   auto rolling = [&](Role role, std::uint64_t value) {
     const auto& bound = roles_->role(role);

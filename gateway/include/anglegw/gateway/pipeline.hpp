@@ -163,6 +163,8 @@ class SensorPipeline {
   void mark_persist(bool urgent) noexcept;
   void advance_sender_clock(const protocol::E2eResult& e2e, std::int64_t now_ns) noexcept;
   [[nodiscard]] bool stale(std::int64_t now_ns) const noexcept;
+  // SENSOR_RAW's E2E counts, resynchronisations after an input timeout included.
+  [[nodiscard]] protocol::E2eCounters input_e2e_counters() const noexcept;
   [[nodiscard]] std::int64_t input_timeout_ns() const noexcept;
   [[nodiscard]] std::int64_t counter_gap_limit_ns() const noexcept;
 
