@@ -38,7 +38,8 @@ endif()
 
 include(cmake/precompiled_headers.cmake)
 
-# Where the shipped DBC and the shared corpus live, for tests and embedded defaults.
+# Where the sources and the shared corpus live: for the build and the tests only (no binary of
+# the product refers to them: an installed anglegw works with the tree deleted).
 set(ANGLEGW_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(ANGLEGW_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared)
 
@@ -46,7 +47,11 @@ add_subdirectory(common)
 add_subdirectory(dbc)
 add_subdirectory(protocol)
 add_subdirectory(calib)
+add_subdirectory(config)
+add_subdirectory(sim)
+add_subdirectory(eol)
 add_subdirectory(gateway)
+add_subdirectory(cli)
 
 if(ANGLEGW_BUILD_TESTS)
   enable_testing()
@@ -60,7 +65,7 @@ endif()
 if(ANGLEGW_BUILD_FUZZ)
   # libFuzzer steers by the coverage of the code under test, so the libraries are instrumented
   # too, not only the fuzz targets (without this it sees a few hundred edges and runs blind).
-  foreach(library anglegw_dbc anglegw_protocol anglegw_calib anglegw_gateway)
+  foreach(library anglegw_dbc anglegw_protocol anglegw_calib anglegw_config anglegw_sim anglegw_eol anglegw_gateway)
     target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link)
   endforeach()
   add_subdirectory(fuzz)

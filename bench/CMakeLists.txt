@@ -3,7 +3,7 @@ file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cp
 foreach(source ${bench_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE anglegw_gateway benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE anglegw_gateway anglegw_sim anglegw_eol benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE
     ANGLEGW_BENCH_SOURCE_DIR="${ANGLEGW_SOURCE_DIR}" ANGLEGW_BENCH_SHARED_DIR="${ANGLEGW_SHARED_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
@@ -13,7 +13,7 @@ file(GLOB accuracy_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_accur
 foreach(source ${accuracy_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE anglegw_gateway)
+  target_link_libraries(${name} PRIVATE anglegw_gateway anglegw_sim anglegw_eol)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endforeach()
 # Live comparison helpers (bench/live_bench.sh): a plain forwarder on the gateway's transport and a

@@ -38,7 +38,7 @@
 
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/gateway.hpp"
-#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/sim/simulator.hpp"
 
 // ---------------------------------------------------------------------------------------------
 // Allocation counter: every operator new form of the program goes through these.
@@ -95,19 +95,19 @@ struct Input {
 const Input& input() {
   static const Input in = [] {
     Input r;
-    gateway::SimulatorConfig config;
+    sim::SimulatorConfig config;
     config.seed = 7;
     config.duration_s = static_cast<double>(kFrames) / config.rate_hz;
-    config.motion.kind = gateway::MotionKind::kSineSweep;
+    config.motion.kind = sim::MotionKind::kSineSweep;
     config.motion.sweep_turns = 1.5;
     config.motion.sweep_period_s = static_cast<double>(kFrames) / config.rate_hz;
-    auto db = gateway::load_simulator_dbc("");
+    auto db = sim::load_simulator_dbc("");
     if (!db) std::abort();
-    auto sim = gateway::Simulator::create(config, std::move(db.value()));
+    auto sim = sim::Simulator::create(config, std::move(db.value()));
     if (!sim) std::abort();
-    gateway::SimFrame f;
+    sim::SimFrame f;
     while (sim->next(f))
-      if (f.kind == gateway::SimFrameKind::kSensor) r.frames.push_back(f.frame);
+      if (f.kind == sim::SimFrameKind::kSensor) r.frames.push_back(f.frame);
     if (r.frames.size() != kFrames) std::abort();
     r.lap_ns = sim->period_ns() * static_cast<std::int64_t>(kFrames);
     r.params = sim->params_at(25.0);
@@ -163,8 +163,8 @@ const Store& store() {
   return s;
 }
 
-std::unique_ptr<gateway::Gateway> make_gateway(gateway::OnlineMethod online) {
-  gateway::GatewayConfig config;
+std::unique_ptr<gateway::Gateway> make_gateway(config::OnlineMethod online) {
+  config::GatewayConfig config;
   config.calib_path = (store().dir / "calib.json").string();
   config.sensors[0].online = online;
   auto gw = gateway::Gateway::create(config, [](const std::string&, bool) {}, /*persist=*/false);
@@ -188,7 +188,7 @@ void BM_GatewayProcess(benchmark::State& state) {
   const Input& in = input();
   const bool online = state.range(0) != 0;
   const bool extras = state.range(1) != 0;
-  auto gw = make_gateway(online ? gateway::OnlineMethod::kRls : gateway::OnlineMethod::kOff);
+  auto gw = make_gateway(online ? config::OnlineMethod::kRls : config::OnlineMethod::kOff);
   gateway::OutputBuffer out;
   // Warm-up: one lap (first frame, turn tracking, RLS coverage), outside the timing.
   for (const auto& f : in.frames) {
@@ -225,13 +225,13 @@ BENCHMARK(BM_GatewayProcess)->ArgNames({"online", "tick_persist"})->Args({1, 0})
 // protocol::ResolvedRoles, to see how much of the pipeline they are.
 
 struct ShippedRoles {
-  std::unique_ptr<gateway::LoadedDbc> dbc;
+  std::unique_ptr<dbc::LoadedDbc> dbc;
   std::unique_ptr<protocol::ResolvedRoles> roles;
 };
 const ShippedRoles& shipped_roles() {
   static const ShippedRoles shipped = [] {
     ShippedRoles r;
-    auto dbc = gateway::load_dbc("", false);
+    auto dbc = dbc::load_dbc("", false);
     if (!dbc) std::abort();
     r.dbc = std::move(dbc.value());
     const std::vector<protocol::DbcSource> sources{{"anglegw.dbc", &r.dbc->database, &r.dbc->codec}};

@@ -1,7 +1,7 @@
 // libFuzzer target: the gateway's and the simulator's TOML configs on arbitrary text (seeded from
-// gateway/configs/), then, for a simulator config that loads, the first frames it generates.
+// configs/), then, for a simulator config that loads, the first frames it generates.
 // Invariants: no crash, no sanitizer report, no exception out of the parsers; every refusal has a
-// message; a loaded simulator config either is refused by Simulator::create with a message or
+// message; a loaded simulator config either is refused by sim::Simulator::create with a message or
 // yields frames with finite truth angles and timestamps that never go backwards.
 
 #include <cmath>
@@ -10,8 +10,8 @@
 #include <cstdlib>
 #include <string_view>
 
-#include "anglegw/gateway/config.hpp"
-#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/config/gateway_config.hpp"
+#include "anglegw/sim/simulator.hpp"
 
 namespace {
 
@@ -19,7 +19,7 @@ using namespace anglegw;
 
 const dbc::Database& shipped_dbc() {
   static const dbc::Database db = [] {
-    auto loaded = gateway::load_simulator_dbc("");
+    auto loaded = sim::load_simulator_dbc("");
     if (!loaded) std::abort();
     return std::move(loaded.value());
   }();
@@ -32,22 +32,22 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (size > (1u << 16)) return 0;
   const std::string_view text(reinterpret_cast<const char*>(data), size);
 
-  if (auto config = gateway::parse_config(text, "fuzz.toml"); !config && config.error().message.empty()) std::abort();
+  if (auto config = config::parse_config(text, "fuzz.toml"); !config && config.error().message.empty()) std::abort();
 
-  auto sim_config = gateway::parse_simulator_config(text, {}, "fuzz.toml");
+  auto sim_config = sim::parse_simulator_config(text, {}, "fuzz.toml");
   if (!sim_config) {
     if (sim_config.error().empty()) std::abort();
     return 0;
   }
-  auto simulator = gateway::Simulator::create(sim_config.value(), shipped_dbc());
+  auto simulator = sim::Simulator::create(sim_config.value(), shipped_dbc());
   if (!simulator) {
     if (simulator.error().empty()) std::abort();
     return 0;
   }
-  gateway::SimFrame frame;
+  sim::SimFrame frame;
   std::int64_t last_ns = INT64_MIN;
   for (int i = 0; i < 2000 && simulator->next(frame); ++i) {
-    if (frame.kind == gateway::SimFrameKind::kSensor && !std::isfinite(frame.angle_deg)) std::abort();
+    if (frame.kind == sim::SimFrameKind::kSensor && !std::isfinite(frame.angle_deg)) std::abort();
     if (frame.frame.timestamp_ns < last_ns) std::abort();
     last_ns = frame.frame.timestamp_ns;
   }

@@ -31,12 +31,12 @@ namespace {
 using namespace anglegw;
 
 struct Fixture {
-  std::unique_ptr<gateway::LoadedDbc> dbc;
+  std::unique_ptr<dbc::LoadedDbc> dbc;
   std::optional<protocol::ResolvedRoles> roles;
   double angle_min = 0.0, angle_max = 0.0;
 
   Fixture() {
-    auto loaded = gateway::load_dbc("", false);
+    auto loaded = dbc::load_dbc("", false);
     if (!loaded) std::abort();
     dbc = std::move(loaded.value());
     auto resolved = protocol::ResolvedRoles::resolve(
@@ -153,11 +153,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     at += kCalibrationBlock;
   }
 
-  gateway::SensorConfig sensor;
-  sensor.mode = (setup & 2) ? gateway::OutputMode::kCyclic : gateway::OutputMode::kEvent;
-  sensor.online = static_cast<gateway::OnlineMethod>((setup >> 2) % 3);
+  config::SensorConfig sensor;
+  sensor.mode = (setup & 2) ? config::OutputMode::kCyclic : config::OutputMode::kEvent;
+  sensor.online = static_cast<config::OnlineMethod>((setup >> 2) % 3);
   sensor.stuck_frames = (setup & 0x20) ? 3 : 100;
-  sensor.turn_unknown_policy = (setup & 0x40) ? gateway::TurnUnknownPolicy::kReset : gateway::TurnUnknownPolicy::kHold;
+  sensor.turn_unknown_policy = (setup & 0x40) ? config::TurnUnknownPolicy::kReset : config::TurnUnknownPolicy::kHold;
   const protocol::ResolvedRoles& roles = *f.roles;
   auto created = gateway::SensorPipeline::create(sensor, roles, stored);
   if (!created) return 0;  // a refused store is reported at start-up, not run

@@ -12,18 +12,28 @@ target_link_libraries(anglegw_test_support INTERFACE GTest::gtest_main GTest::gm
 # fifth of their compile time in the time-bound CI presets. Last on the command line, so it wins.
 target_compile_options(anglegw_test_support INTERFACE $<$<CONFIG:Release>:-O1>)
 
-# One unit-test binary per library folder; tests named after the component they test.
-foreach(component dbc protocol calib gateway)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${component}/*.cpp)
+# One unit-test binary per room (tests/unit/<room>/ mirrors the source rooms); tests named after
+# the component they test. `project` holds the checks of the whole tree (docs, layout).
+set(ANGLEGW_TEST_ROOMS dbc protocol calib config sim eol gateway cli project)
+set(ANGLEGW_ROOM_LIBRARY_dbc anglegw_dbc)
+set(ANGLEGW_ROOM_LIBRARY_protocol anglegw_protocol)
+set(ANGLEGW_ROOM_LIBRARY_calib anglegw_calib)
+set(ANGLEGW_ROOM_LIBRARY_config anglegw_config)
+set(ANGLEGW_ROOM_LIBRARY_sim anglegw_sim)
+set(ANGLEGW_ROOM_LIBRARY_eol anglegw_eol anglegw_sim)
+set(ANGLEGW_ROOM_LIBRARY_gateway anglegw_gateway anglegw_sim)
+set(ANGLEGW_ROOM_LIBRARY_cli anglegw_dbc)
+set(ANGLEGW_ROOM_LIBRARY_project anglegw_common)
+foreach(room ${ANGLEGW_TEST_ROOMS})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${room}/*.cpp)
   if(sources)
-    add_executable(unit_${component} ${sources})
-    target_link_libraries(unit_${component} PRIVATE anglegw_${component} anglegw_test_support
+    add_executable(unit_${room} ${sources})
+    target_link_libraries(unit_${room} PRIVATE ${ANGLEGW_ROOM_LIBRARY_${room}} anglegw_test_support
       nlohmann_json::nlohmann_json)
-    anglegw_precompile(unit_${component} <gtest/gtest.h> <nlohmann/json.hpp>)
-    if(component STREQUAL "gateway")
-      add_dependencies(unit_${component} anglegw)
-    endif()
-    gtest_discover_tests(unit_${component} DISCOVERY_MODE PRE_TEST
+    anglegw_precompile(unit_${room} <gtest/gtest.h> <nlohmann/json.hpp>)
+    # Tests that run the CLI as a process need it built.
+    add_dependencies(unit_${room} anglegw)
+    gtest_discover_tests(unit_${room} DISCOVERY_MODE PRE_TEST
       PROPERTIES LABELS unit TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endif()
 endforeach()
@@ -32,7 +42,7 @@ endforeach()
 file(GLOB vcan_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vcan/*.cpp)
 if(vcan_sources)
   add_executable(vcan_tests ${vcan_sources})
-  target_link_libraries(vcan_tests PRIVATE anglegw_gateway anglegw_test_support)
+  target_link_libraries(vcan_tests PRIVATE anglegw_gateway anglegw_sim anglegw_test_support)
   add_dependencies(vcan_tests anglegw)
   anglegw_precompile(vcan_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   gtest_discover_tests(vcan_tests DISCOVERY_MODE PRE_TEST

@@ -7,20 +7,14 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config clang clang-tidy clang-format libclang-rt-14-dev
   libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev
-  can-utils user-mode-linux kmod iproute2 python3 python3-canmatrix
+  can-utils user-mode-linux kmod iproute2 python3 python3-canmatrix binutils
+  chromium
 )
-# Optional: headless Chromium renders the calibration report in one test (skipped without it).
-optional_packages=(chromium)
 
 missing=()
 for package in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")
 done
-if [ "${ANGLEGW_WITH_CHROMIUM:-0}" = 1 ]; then
-  for package in "${optional_packages[@]}"; do
-    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")
-  done
-fi
 [ ${#missing[@]} -eq 0 ] && exit 0
 
 sudo_cmd=()

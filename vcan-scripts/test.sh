@@ -15,7 +15,7 @@ fuzz_seconds=${FUZZ_SECONDS:-60}
 jobs=${JOBS:-$(nproc)}
 logs=$(mktemp -d /tmp/anglegw-test.XXXXXX)
 failures=()
-passed_total=0 failed_total=0
+passed_total=0 failed_total=0 skipped_total=0
 
 step() { printf '\n=== %s (%ds)\n' "$1" $(( $(date +%s) - start )); }
 
@@ -55,8 +55,23 @@ run_ctest() {  # run_ctest NAME [prefix command...] -- CTEST ARGS
   skipped=$(grep -c -E '\*\*\*Skipped' "$logs/$name.log" || true)
   passed_total=$(( passed_total + total - failed - skipped ))
   failed_total=$(( failed_total + failed ))
+  skipped_total=$(( skipped_total + skipped ))
   if [ "$total" -eq 0 ]; then echo "test.sh: $name: no tests found"; failures+=("$name"); fi
   [ "$rc" -eq 0 ] || failures+=("$name")
+  check_skips "$name" "$skipped"
+}
+
+# A skipped test is a failure: install-deps installs every part the tests use. The one exception is
+# a developer's machine without ../shared (never CI), where the corpus tests skip saying so.
+check_skips() {  # check_skips NAME SKIPPED
+  [ "$2" -gt 0 ] || return 0
+  if [ ! -d ../shared/dbc-corpus ] && [ "${CI:-}" != true ]; then
+    echo "test.sh: $1: $2 tests skipped: ../shared is missing on this machine"
+    return 0
+  fi
+  echo "test.sh: $1: $2 tests skipped (a skip is allowed only where ../shared is missing, never in CI):"
+  grep -E '\*\*\*Skipped' "$logs/$1.log" | sed 's/^/  /'
+  failures+=("$1-skipped")
 }
 
 fuzz_failure_report() {  # the sanitizer's verdict first, then the input that caused it
@@ -97,7 +112,7 @@ if build asan; then
     [ -d "fuzz/corpus/$name" ] && seeds+=("fuzz/corpus/$name")
     case "$name" in
       dbc_*) [ -d ../shared/dbc-corpus/cantools ] && seeds+=(../shared/dbc-corpus/cantools) ;;
-      gateway_config_fuzz) seeds+=(gateway/configs) ;;
+      gateway_config_fuzz) seeds+=(configs sim/configs) ;;
     esac
     ( "$fuzzer" -max_total_time="$fuzz_seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$work/" \
         "${seeds[@]}" > "$work/log" 2>&1 && echo "fuzz $name: ok, $(grep -o 'stat::number_of_executed_units: [0-9]*' "$work/log" | awk '{print $2}') runs" \
@@ -125,8 +140,8 @@ echo
 printf 'test.sh: total time %dm%02ds\n' $((elapsed / 60)) $((elapsed % 60))
 if [ ${#failures[@]} -gt 0 ]; then
   echo "test.sh: FAILED: ${failures[*]} (logs in $logs)"
-  echo "$passed_total passed, $failed_total failed"
+  echo "$passed_total passed, $failed_total failed, $skipped_total skipped"
   exit 1
 fi
-echo "$passed_total passed, $failed_total failed"
+echo "$passed_total passed, $failed_total failed, $skipped_total skipped"
 rm -rf "$logs"

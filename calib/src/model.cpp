@@ -94,4 +94,23 @@ double crb_reference_free_rad(double sigma, double amplitude, std::size_t n) noe
   return 2.0 * sigma / (amplitude * std::sqrt(static_cast<double>(n)));
 }
 
+std::vector<HarmonicInfo> harmonic_info(const SensorParams& params) {
+  std::vector<HarmonicInfo> out;
+  for (int h = 2; h <= kMaxHarmonicOrder; ++h) {
+    const HarmonicTerm& t = params.harmonics[static_cast<std::size_t>(h)];
+    if (t.x_cos == 0.0 && t.x_sin == 0.0 && t.y_cos == 0.0 && t.y_sin == 0.0) continue;
+    HarmonicInfo i;
+    i.order = h;
+    // x_cos·cos hθ + x_sin·sin hθ = ax·cos(hθ + φ);  y_cos·cos hθ + y_sin·sin hθ = ay·sin(hθ + φ)
+    i.amplitude_x = std::hypot(t.x_cos, t.x_sin);
+    i.phase_x_deg = std::atan2(-t.x_sin, t.x_cos) * kDegPerRad;
+    i.amplitude_y = std::hypot(t.y_cos, t.y_sin);
+    i.phase_y_deg = std::atan2(t.y_cos, t.y_sin) * kDegPerRad;
+    i.amplitude = std::sqrt(0.5 * (i.amplitude_x * i.amplitude_x + i.amplitude_y * i.amplitude_y));
+    i.phase_deg = i.phase_x_deg;
+    out.push_back(i);
+  }
+  return out;
+}
+
 }  // namespace anglegw::calib

@@ -231,6 +231,13 @@ Result<SensorCalibration, CalibError> parse_calibration(std::string_view input) 
   }
 }
 
+std::filesystem::path store_path_for(const std::filesystem::path& path, int sensor_number) {
+  if (sensor_number == 1) return path;
+  std::filesystem::path result = path;
+  return result.replace_filename(path.stem().string() + ".sensor" + std::to_string(sensor_number) +
+                                 path.extension().string());
+}
+
 std::filesystem::path backup_path(const std::filesystem::path& path) {
   std::filesystem::path p = path;
   p += ".bak";

@@ -5,93 +5,49 @@
 #include <algorithm>
 #include <limits>
 
-#include "anglegw/dbc/parser.hpp"
-#include "anglegw/gateway/embedded_dbc.hpp"
 
 namespace anglegw::gateway {
 
-Result<std::unique_ptr<LoadedDbc>, std::string> load_dbc(const std::string& path, bool strict,
-                                                         std::vector<std::string>* warnings) {
-  dbc::ParseOptions options;
-  options.strict = strict;
-  auto database = path.empty() ? dbc::parse_string(embedded_anglegw_dbc(), options, kEmbeddedDbcName)
-                               : dbc::load_file(path, options);
-  if (!database) return unexpected(database.error().to_string());
-  auto loaded = std::make_unique<LoadedDbc>();
-  loaded->name = path.empty() ? std::string(kEmbeddedDbcName) : path;
-  loaded->database = std::move(database.value());
-  loaded->codec = dbc::Codec(loaded->database);  // after the move: the codec points into it
-  if (warnings) {
-    for (const auto& warning : loaded->database.warnings) warnings->push_back(warning.to_string());
-  }
-  return loaded;
-}
-
-Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor) {
-  protocol::RoleMap map = protocol::default_role_map(sensor.number);
-  for (const auto& [key, spec] : sensor.roles) {
-    if (auto applied = protocol::apply_role_spec(map, key, spec); !applied) {
-      return unexpected("sensor " + std::to_string(sensor.number) + ": roles." + key + ": " + applied.error());
-    }
-  }
-  for (const auto& [key, spec] : sensor.e2e) {
-    if (auto applied = protocol::apply_e2e_spec(map, key, spec); !applied) {
-      return unexpected("sensor " + std::to_string(sensor.number) + ": e2e." + key + ": " + applied.error());
-    }
-  }
-  return map;
-}
-
 struct Gateway::Build {
-  std::vector<std::unique_ptr<LoadedDbc>> dbcs;
-  std::vector<std::unique_ptr<protocol::ResolvedRoles>> roles;
+  config::Binding binding;
   std::vector<SensorPipeline> pipelines;
   std::vector<std::filesystem::path> store_paths;
   std::vector<calib::SensorCalibration> store_contents;
 };
 
-Result<Gateway::Build, std::string> Gateway::build(const GatewayConfig& config, const LogFunction& log) {
+namespace {
+
+// The sensor's store, or nullopt when there is none yet; an unreadable store is an error (a
+// gateway that overwrote it would lose the calibration).
+Result<std::optional<calib::SensorCalibration>, std::string> load_store(const std::filesystem::path& store,
+                                                                        const config::SensorConfig& sensor,
+                                                                        const Gateway::LogFunction& log) {
+  auto loaded = calib::load_calibration(store);
+  if (loaded) {
+    for (const auto& warning : loaded->warnings) log(warning, true);
+    if (loaded->from_backup) log(store.string() + ": using the last good copy " + loaded->source.string(), true);
+    return std::optional<calib::SensorCalibration>(loaded->calibration);
+  }
+  if (loaded.error().status != calib::CalibStatus::kNotFound) return unexpected(store.string() + ": " + loaded.error().message);
+  log(store.string() + ": no calibration store yet; sensor " + std::to_string(sensor.number) +
+          " runs uncalibrated (online adaptation " + (sensor.online == config::OnlineMethod::kOff ? "off" : "on") + ")",
+      false);
+  return std::optional<calib::SensorCalibration>();
+}
+
+}  // namespace
+
+Result<Gateway::Build, std::string> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
   Build build;
-  std::vector<std::string> warnings;
-  auto main_dbc = load_dbc(config.dbc_path, config.strict_dbc, &warnings);
-  if (!main_dbc) return unexpected(main_dbc.error());
-  build.dbcs.push_back(std::move(main_dbc.value()));
-
-  for (const SensorConfig& sensor : config.sensors) {
+  auto binding = config::bind(config);
+  if (!binding) return unexpected(binding.error());
+  build.binding = std::move(binding.value());
+  for (const config::SensorConfig& sensor : config.sensors) {
     if (!sensor.enabled) continue;
-    auto map = build_role_map(sensor);
-    if (!map) return unexpected(map.error());
-    // DBCs named by the roles (OEM output messages) load beside the main one, once each.
-    for (const std::string& name : protocol::referenced_dbcs(map.value())) {
-      const bool loaded = std::any_of(build.dbcs.begin(), build.dbcs.end(),
-                                      [&](const auto& dbc) { return dbc->name == name; });
-      if (loaded) continue;
-      auto extra = load_dbc(name, config.strict_dbc, &warnings);
-      if (!extra) return unexpected(extra.error());
-      build.dbcs.push_back(std::move(extra.value()));
-    }
-    std::vector<protocol::DbcSource> sources;
-    for (const auto& dbc : build.dbcs) sources.push_back({dbc->name, &dbc->database, &dbc->codec});
-    auto resolved = protocol::ResolvedRoles::resolve(map.value(), sources);
-    if (!resolved) return unexpected("sensor " + std::to_string(sensor.number) + ": " + resolved.error());
-    build.roles.push_back(std::make_unique<protocol::ResolvedRoles>(std::move(resolved.value())));
-
-    const std::filesystem::path store = store_path_for(config, sensor.number);
-    std::optional<calib::SensorCalibration> stored;
-    auto loaded = calib::load_calibration(store);
-    if (loaded) {
-      for (const auto& warning : loaded->warnings) log(warning, true);
-      if (loaded->from_backup) log(store.string() + ": using the last good copy " + loaded->source.string(), true);
-      stored = loaded->calibration;
-    } else if (loaded.error().status != calib::CalibStatus::kNotFound) {
-      // Refuse rather than overwrite a store we could not read: that would lose the calibration.
-      return unexpected(store.string() + ": " + loaded.error().message);
-    } else {
-      log(store.string() + ": no calibration store yet; sensor " + std::to_string(sensor.number) +
-              " runs uncalibrated (online adaptation " + (sensor.online == OnlineMethod::kOff ? "off" : "on") + ")",
-          false);
-    }
-    auto pipeline = SensorPipeline::create(sensor, *build.roles.back(), stored);
+    const std::filesystem::path store = calib::store_path_for(config.calib_path, sensor.number);
+    auto stored = load_store(store, sensor, log);
+    if (!stored) return unexpected(stored.error());
+    auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
     if (!pipeline) return unexpected("sensor " + std::to_string(sensor.number) + ": " + pipeline.error());
     build.store_contents.push_back(pipeline->calibration_for_store());
     build.pipelines.push_back(std::move(pipeline.value()));
@@ -99,27 +55,27 @@ Result<Gateway::Build, std::string> Gateway::build(const GatewayConfig& config, 
   }
   if (build.pipelines.empty()) return unexpected(std::string("no sensor is enabled in the configuration"));
   // Two sensors must not listen to the same frames.
-  for (std::size_t a = 0; a < build.roles.size(); ++a) {
-    for (std::size_t b = a + 1; b < build.roles.size(); ++b) {
-      if (build.roles[a]->message(protocol::MessageSlot::kSensorRaw)->key() ==
-          build.roles[b]->message(protocol::MessageSlot::kSensorRaw)->key()) {
+  const auto& sensors = build.binding.sensors;
+  for (std::size_t a = 0; a < sensors.size(); ++a) {
+    for (std::size_t b = a + 1; b < sensors.size(); ++b) {
+      if (sensors[a].roles->message(protocol::MessageSlot::kSensorRaw)->key() ==
+          sensors[b].roles->message(protocol::MessageSlot::kSensorRaw)->key()) {
         return unexpected(std::string("two sensors read the same input message"));
       }
     }
   }
-  for (const auto& warning : warnings) log(warning, false);
+  for (const auto& warning : build.binding.warnings) log(warning, false);
   return build;
 }
 
-Result<std::unique_ptr<Gateway>, std::string> Gateway::create(const GatewayConfig& config, LogFunction log,
+Result<std::unique_ptr<Gateway>, std::string> Gateway::create(const config::GatewayConfig& config, LogFunction log,
                                                               bool persist) {
   auto built = build(config, log);
   if (!built) return unexpected(built.error());
   std::unique_ptr<Gateway> gateway(new Gateway());
   gateway->config_ = config;
   gateway->log_ = std::move(log);
-  gateway->dbcs_ = std::move(built->dbcs);
-  gateway->roles_ = std::move(built->roles);
+  gateway->binding_ = std::move(built->binding);
   gateway->pipelines_ = std::move(built->pipelines);
   gateway->store_paths_ = built->store_paths;
   gateway->posted_generation_.assign(gateway->pipelines_.size(), 0);
@@ -195,7 +151,7 @@ void Gateway::flush_stores() {
   store_writer_->flush();
 }
 
-Result<void, std::string> Gateway::reload(const GatewayConfig& config) {
+Result<void, std::string> Gateway::reload(const config::GatewayConfig& config) {
   flush_stores();  // the stores then hold the latest runtime state the new pipelines start from
   auto built = build(config, log_);
   if (!built) return unexpected(built.error());
@@ -209,8 +165,7 @@ Result<void, std::string> Gateway::reload(const GatewayConfig& config) {
   const bool persist = store_writer_ != nullptr;
   store_writer_.reset();  // joins the worker: nothing is being written while we swap
   config_ = config;
-  dbcs_ = std::move(built->dbcs);
-  roles_ = std::move(built->roles);
+  binding_ = std::move(built->binding);
   pipelines_ = std::move(built->pipelines);
   store_paths_ = built->store_paths;
   posted_generation_.assign(pipelines_.size(), 0);
@@ -230,19 +185,19 @@ void Gateway::add_dropped(std::size_t sensor_index, std::uint64_t frames) noexce
 
 std::vector<protocol::FrameKey> Gateway::input_keys() const {
   std::vector<protocol::FrameKey> keys;
-  for (const auto& roles : roles_) {
+  for (const auto& sensor : binding_.sensors) {
     for (auto slot : {protocol::MessageSlot::kSensorRaw, protocol::MessageSlot::kCalibCmd}) {
-      if (const auto* message = roles->message(slot)) keys.push_back(message->key());
+      if (const auto* message = sensor.roles->message(slot)) keys.push_back(message->key());
     }
   }
   return keys;
 }
 
 int Gateway::sensor_index_of_output(const protocol::Frame& frame) const noexcept {
-  for (std::size_t i = 0; i < roles_.size(); ++i) {
+  for (std::size_t i = 0; i < binding_.sensors.size(); ++i) {
     for (auto slot : {protocol::MessageSlot::kAngleOut, protocol::MessageSlot::kGwStatus,
                       protocol::MessageSlot::kCalibParams, protocol::MessageSlot::kCalibAck}) {
-      const auto* message = roles_[i]->message(slot);
+      const auto* message = binding_.sensors[i].roles->message(slot);
       if (message && message->id == frame.id && message->extended == frame.extended) return static_cast<int>(i);
     }
   }
@@ -250,9 +205,9 @@ int Gateway::sensor_index_of_output(const protocol::Frame& frame) const noexcept
 }
 
 bool Gateway::any_fd_output() const noexcept {
-  for (const auto& roles : roles_) {
+  for (const auto& sensor : binding_.sensors) {
     for (std::size_t slot = 0; slot < protocol::kMessageSlotCount; ++slot) {
-      const auto* message = roles->message(static_cast<protocol::MessageSlot>(slot));
+      const auto* message = sensor.roles->message(static_cast<protocol::MessageSlot>(slot));
       if (message && message->fd) return true;
     }
   }

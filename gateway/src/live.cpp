@@ -75,7 +75,7 @@ void log_transport_event(const protocol::TransportEvent& event) {
 }  // namespace
 
 Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& options) {
-  const GatewayConfig& config = gateway.config();
+  const config::GatewayConfig& config = gateway.config();
   protocol::TransportOptions input_options;
   input_options.interface = config.iface_in;
   for (const protocol::FrameKey& key : gateway.input_keys()) {

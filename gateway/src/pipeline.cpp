@@ -32,14 +32,14 @@ std::int64_t period_ns(double configured_ms, const protocol::BoundMessage* messa
 
 }  // namespace
 
-SensorPipeline::SensorPipeline(const SensorConfig& config, const protocol::ResolvedRoles& roles)
+SensorPipeline::SensorPipeline(const config::SensorConfig& config, const protocol::ResolvedRoles& roles)
     : config_(config),
       roles_(&roles),
       input_error_(static_cast<std::int64_t>(config.input_error_hold_ms * 1e6)),
       tracker_(config.turn_unknown_policy),
       shaft_rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)) {}
 
-Result<SensorPipeline, std::string> SensorPipeline::create(const SensorConfig& config,
+Result<SensorPipeline, std::string> SensorPipeline::create(const config::SensorConfig& config,
                                                            const protocol::ResolvedRoles& roles,
                                                            const std::optional<calib::SensorCalibration>& stored) {
   SensorPipeline pipeline(config, roles);
@@ -70,7 +70,7 @@ Result<SensorPipeline, std::string> SensorPipeline::create(const SensorConfig& c
     }
   }
 
-  if (config.mode == OutputMode::kCyclic) {
+  if (config.mode == config::OutputMode::kCyclic) {
     pipeline.angle_period_ns_ = period_ns(config.cycle_ms, roles.message(MessageSlot::kAngleOut));
     if (pipeline.angle_period_ns_ <= 0) pipeline.angle_period_ns_ = 10 * kNsPerMs;
   }
@@ -93,8 +93,8 @@ Result<SensorPipeline, std::string> SensorPipeline::create(const SensorConfig& c
       auto corrector = calib::Corrector::create(set);
       if (!corrector) return unexpected("calibration store: " + corrector.error().message);
       pipeline.corrector_.emplace(std::move(corrector.value()));
-      if (config.online == OnlineMethod::kRls) pipeline.rls_.emplace(set);
-      if (config.online == OnlineMethod::kMinMax) pipeline.minmax_.emplace(set);
+      if (config.online == config::OnlineMethod::kRls) pipeline.rls_.emplace(set);
+      if (config.online == config::OnlineMethod::kMinMax) pipeline.minmax_.emplace(set);
     }
   }
   pipeline.stored_.sensor_id = std::to_string(config.number);
@@ -153,8 +153,8 @@ bool SensorPipeline::ensure_corrector(double x, double y) noexcept {
   if (!corrector) return false;
   corrector_.emplace(std::move(corrector.value()));
   stored_.eol.clear();
-  if (config_.online == OnlineMethod::kRls) rls_.emplace(set);
-  if (config_.online == OnlineMethod::kMinMax) minmax_.emplace(set);
+  if (config_.online == config::OnlineMethod::kRls) rls_.emplace(set);
+  if (config_.online == config::OnlineMethod::kMinMax) minmax_.emplace(set);
   return true;
 }
 

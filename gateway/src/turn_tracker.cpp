@@ -53,7 +53,7 @@ TurnTracker::Update TurnTracker::update(double single_deg) {
       unknown_ = true;
     }
     if (unknown_) {
-      if (policy_ == TurnUnknownPolicy::kReset) {
+      if (policy_ == config::TurnUnknownPolicy::kReset) {
         angle_deg_ = single;
         single_deg_ = single;
         turn_count_ = 0;

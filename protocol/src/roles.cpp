@@ -104,17 +104,18 @@ const RoleInfo& info(Role role) noexcept {
   return kRoles[static_cast<std::size_t>(role)];
 }
 
-std::string quoted(std::string_view s) {
-  return "'" + std::string(s) + "'";
-}
-
-// Concatenates without temporaries (error messages).
+// Concatenates without temporaries (error messages). ("literal" + std::string builds the result
+// by inserting at the front, which gcc 12 at -O3 reports as a -Wrestrict false positive.)
 std::string join(std::initializer_list<std::string_view> parts) {
   std::string out;
   for (std::string_view part : parts) {
     out += part;
   }
   return out;
+}
+
+std::string quoted(std::string_view s) {
+  return join({"'", s, "'"});
 }
 
 dbc::EncodeOptions strict_options() {
@@ -402,7 +403,8 @@ std::string_view default_signal(Role role) noexcept {
 std::string default_message(MessageSlot slot, int sensor) {
   std::string name(kSlots[static_cast<std::size_t>(slot)].message);
   if (sensor != 1) {
-    name += "_" + std::to_string(sensor);
+    name += '_';
+    name += std::to_string(sensor);
   }
   return name;
 }
@@ -478,7 +480,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
     if (cfg.message.empty()) {
       continue;
     }
-    const std::string where = "message slot " + std::string(to_string(slot));
+    const std::string where = join({"message slot ", to_string(slot)});
 
     const DbcSource* source = &sources.front();
     if (!cfg.dbc.empty()) {
@@ -598,7 +600,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
     if (cfg.signal.empty()) {
       continue;
     }
-    const std::string where = "role " + std::string(r.name);
+    const std::string where = join({"role ", r.name});
     const auto slot_index = static_cast<std::size_t>(r.slot);
     if (!out.used_[slot_index]) {
       return fail(where + ": bound to signal " + quoted(cfg.signal) + " but message slot " +
@@ -936,7 +938,7 @@ WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::ui
 namespace anglegw::protocol {
 
 Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, std::string_view spec) {
-  const std::string context = "roles." + std::string(key);
+  const std::string context = join({"roles.", key});
   const auto words = tokens(spec);
 
   if (const auto role = parse_role(key)) {
@@ -1048,7 +1050,7 @@ Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, st
 }
 
 Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key, std::string_view spec) {
-  const std::string context = "e2e." + std::string(key);
+  const std::string context = join({"e2e.", key});
   auto slot = parse_message_slot(key);
   if (!slot) {
     for (std::size_t i = 0; i < kMessageSlotCount; ++i) {

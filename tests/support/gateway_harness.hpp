@@ -16,27 +16,11 @@
 #include <vector>
 
 #include "anglegw/gateway/gateway.hpp"
-#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/sim/simulator.hpp"
 #include "anglegw/protocol/roles.hpp"
+#include "test_files.hpp"
 
 namespace anglegw::test {
-
-// A fresh temporary folder, removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "anglegw-test-XXXXXX").string();
-    path_ = mkdtemp(pattern.data());
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
-};
 
 // One decoded ANGLE_OUT.
 struct AngleOut {
@@ -65,8 +49,8 @@ inline std::uint8_t reference_crc8h2f(const std::uint8_t* data, std::size_t leng
 
 class GatewayHarness {
  public:
-  explicit GatewayHarness(gateway::GatewayConfig config, bool persist = true) : config_(std::move(config)) {
-    auto dbc = gateway::load_dbc("", false);
+  explicit GatewayHarness(config::GatewayConfig config, bool persist = true) : config_(std::move(config)) {
+    auto dbc = dbc::load_dbc("", false);
     EXPECT_TRUE(dbc) << (dbc ? "" : dbc.error());
     dbc_ = std::move(dbc.value());
     auto gw = gateway::Gateway::create(config_, [this](const std::string& m, bool) { log_.push_back(m); }, persist);
@@ -110,9 +94,9 @@ class GatewayHarness {
   }
 
   // Runs a whole simulation through the gateway.
-  void run(gateway::Simulator& simulator) {
-    gateway::SimFrame sim;
-    while (simulator.next(sim)) feed(sim.frame, sim.kind == gateway::SimFrameKind::kSensor ? sim.angle_deg : std::nan(""), sim.faulty);
+  void run(sim::Simulator& simulator) {
+    sim::SimFrame sim;
+    while (simulator.next(sim)) feed(sim.frame, sim.kind == sim::SimFrameKind::kSensor ? sim.angle_deg : std::nan(""), sim.faulty);
   }
 
   // A CALIB_CMD frame, sealed like a tester would (own counter per sensor).
@@ -191,8 +175,8 @@ class GatewayHarness {
     last_counter = counter;
   }
 
-  gateway::GatewayConfig config_;
-  std::unique_ptr<gateway::LoadedDbc> dbc_;
+  config::GatewayConfig config_;
+  std::unique_ptr<dbc::LoadedDbc> dbc_;
   std::unique_ptr<gateway::Gateway> gateway_;
   std::array<std::unique_ptr<protocol::ResolvedRoles>, 2> roles_;
   std::array<std::optional<protocol::E2eSealer>, 2> command_sealers_;
@@ -202,16 +186,16 @@ class GatewayHarness {
 };
 
 // A simulator on the shipped DBC.
-inline gateway::Simulator make_simulator(const gateway::SimulatorConfig& config) {
-  auto db = gateway::load_simulator_dbc("");
+inline sim::Simulator make_simulator(const sim::SimulatorConfig& config) {
+  auto db = sim::load_simulator_dbc("");
   EXPECT_TRUE(db) << (db ? "" : db.error());
-  auto simulator = gateway::Simulator::create(config, std::move(db.value()));
+  auto simulator = sim::Simulator::create(config, std::move(db.value()));
   EXPECT_TRUE(simulator) << (simulator ? "" : simulator.error());
   return std::move(simulator.value());
 }
 
 // An EOL store whose parameters are the simulator's truth at the given temperatures.
-inline calib::SensorCalibration truth_calibration(const gateway::Simulator& simulator,
+inline calib::SensorCalibration truth_calibration(const sim::Simulator& simulator,
                                                   std::initializer_list<double> temperatures_c) {
   calib::SensorCalibration calibration;
   calibration.sensor_id = "1";

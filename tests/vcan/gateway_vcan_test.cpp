@@ -29,7 +29,7 @@
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/gateway.hpp"
 #include "anglegw/gateway/pipeline.hpp"
-#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/sim/simulator.hpp"
 #include "anglegw/protocol/candump.hpp"
 #include "anglegw/protocol/e2e.hpp"
 #include "gateway_harness.hpp"
@@ -167,10 +167,10 @@ nlohmann::json last_stats(const fs::path& path) {
 
 // The shipped DBC's roles, for decoding outputs and sealing commands like a tester.
 struct Codec {
-  std::unique_ptr<anglegw::gateway::LoadedDbc> dbc;
+  std::unique_ptr<anglegw::dbc::LoadedDbc> dbc;
   std::unique_ptr<anglegw::protocol::ResolvedRoles> roles;
   Codec() {
-    auto loaded = anglegw::gateway::load_dbc("", false);
+    auto loaded = anglegw::dbc::load_dbc("", false);
     EXPECT_TRUE(loaded);
     dbc = std::move(loaded.value());
     auto resolved = anglegw::protocol::ResolvedRoles::resolve(
@@ -275,8 +275,8 @@ class GatewayVcan : public anglegw::test::VcanTest {
 };
 
 // A simulator configuration the CLI and the test agree on (written as TOML for --config).
-anglegw::gateway::SimulatorConfig parse_sim(const std::string& toml) {
-  auto parsed = anglegw::gateway::parse_simulator_config(toml);
+anglegw::sim::SimulatorConfig parse_sim(const std::string& toml) {
+  auto parsed = anglegw::sim::parse_simulator_config(toml);
   EXPECT_TRUE(parsed) << (parsed ? "" : parsed.error());
   return parsed.value();
 }
@@ -428,7 +428,7 @@ TEST_F(GatewayVcan, TemperatureRampWithATwoPointTable) {
 }
 
 TEST_F(GatewayVcan, SimulatorFaultsAreCountedAndFlagged) {
-  auto simulator = anglegw::test::make_simulator(anglegw::gateway::SimulatorConfig{});
+  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
   ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   Codec codec;
   {
@@ -479,11 +479,11 @@ struct Traffic {
 
 template <typename During>
 Traffic drive(double duration_s, double start_deg, During during) {
-  anglegw::gateway::SimulatorConfig config;
+  anglegw::sim::SimulatorConfig config;
   config.seed = 75;
   config.rate_hz = 200.0;
   config.duration_s = duration_s;
-  config.motion.kind = anglegw::gateway::MotionKind::kStandstill;
+  config.motion.kind = anglegw::sim::MotionKind::kStandstill;
   config.motion.start_deg = start_deg;
   auto simulator = anglegw::test::make_simulator(config);
   anglegw::protocol::TransportOptions tx_options;
@@ -499,7 +499,7 @@ Traffic drive(double duration_s, double start_deg, During during) {
   EXPECT_TRUE(tx && rx);
   if (!tx || !rx) return traffic;
   const auto start = std::chrono::steady_clock::now();
-  anglegw::gateway::SimFrame sim;
+  anglegw::sim::SimFrame sim;
   std::array<Frame, 64> batch{};
   while (simulator.next(sim)) {
     std::this_thread::sleep_until(start + std::chrono::nanoseconds(sim.time_ns));
@@ -528,7 +528,7 @@ std::size_t count_id(const std::vector<Frame>& frames, std::uint32_t id) {
 }
 
 TEST_F(GatewayVcan, CommandsOverVcanAreAcknowledgedAndEffective) {
-  auto simulator = anglegw::test::make_simulator(anglegw::gateway::SimulatorConfig{});
+  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
   ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   Codec codec;
   auto gateway = start_gateway();
@@ -609,7 +609,7 @@ TEST_F(GatewayVcan, InterfaceDownAndUpTheGatewayResumes) {
 }
 
 TEST_F(GatewayVcan, SighupReloadsWithoutLosingFrames) {
-  auto simulator = anglegw::test::make_simulator(anglegw::gateway::SimulatorConfig{});
+  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
   ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   auto gateway = start_gateway();
   bool hup = false;

@@ -23,13 +23,9 @@
 #include <vector>
 
 #include "anglegw/protocol/transport.hpp"
+#include "test_files.hpp"
 
 namespace anglegw::test {
-
-inline int shell(const std::string& command) {
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 inline bool interface_exists(const char* name) { return ::if_nametoindex(name) != 0; }
 
@@ -37,13 +33,6 @@ inline std::int64_t realtime_ns() {
   timespec now{};
   ::clock_gettime(CLOCK_REALTIME, &now);
   return static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
-}
-
-inline std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
 }
 
 // A per-test scratch folder.

@@ -238,5 +238,11 @@ TEST(calib_store, WriterKilledAtRandomPointsNeverLosesTheFile) {
   std::printf("[calib test] %lld saves survived 25 kills\n", static_cast<long long>(last));
 }
 
+TEST(Store, SensorTwoStoreLivesBesideSensorOne) {
+  EXPECT_EQ(store_path_for("/var/lib/anglegw/calib.json", 1), "/var/lib/anglegw/calib.json");
+  EXPECT_EQ(store_path_for("/var/lib/anglegw/calib.json", 2), "/var/lib/anglegw/calib.sensor2.json");
+  EXPECT_EQ(store_path_for("calib", 2), "calib.sensor2");
+}
+
 }  // namespace
 }  // namespace anglegw::calib

@@ -26,39 +26,39 @@ constexpr int kResetOnline = static_cast<int>(Command::kResetOnline);
 constexpr int kSave = static_cast<int>(Command::kSave);
 constexpr int kDone = static_cast<int>(CommandResult::kDone);
 
-GatewayConfig config_in(const test::TempDir& dir) {
-  GatewayConfig config;
+config::GatewayConfig config_in(const test::TempDir& dir) {
+  config::GatewayConfig config;
   config.calib_path = (dir.path() / "calib.json").string();
   return config;
 }
 
 // A gateway on a fresh store that holds the simulator's truth at 25 °C, as after an EOL run.
 struct CalibratedGateway {
-  explicit CalibratedGateway(Simulator sim)
+  explicit CalibratedGateway(sim::Simulator sim)
       : simulator(std::move(sim)),
         stored(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})).has_value()),
         harness(config_in(dir)) {}
   [[nodiscard]] bool ready() const { return stored && harness.ok(); }
 
   test::TempDir dir;
-  Simulator simulator;
+  sim::Simulator simulator;
   bool stored;
   GatewayHarness harness;
 };
 
-SimulatorConfig at_rest(double angle_deg, double duration_s, std::uint64_t seed) {
-  SimulatorConfig config;
+sim::SimulatorConfig at_rest(double angle_deg, double duration_s, std::uint64_t seed) {
+  sim::SimulatorConfig config;
   config.seed = seed;
   config.duration_s = duration_s;
-  config.motion.kind = MotionKind::kStandstill;
+  config.motion.kind = sim::MotionKind::kStandstill;
   config.motion.start_deg = angle_deg;
   std::printf("simulator seed %llu\n", static_cast<unsigned long long>(seed));
   return config;
 }
 
-SimulatorConfig turning(double speed_deg_s, double duration_s, std::uint64_t seed) {
-  SimulatorConfig config = at_rest(0.0, duration_s, seed);
-  config.motion.kind = MotionKind::kConstantSpeed;
+sim::SimulatorConfig turning(double speed_deg_s, double duration_s, std::uint64_t seed) {
+  sim::SimulatorConfig config = at_rest(0.0, duration_s, seed);
+  config.motion.kind = sim::MotionKind::kConstantSpeed;
   config.motion.start_deg = 10.0;
   config.motion.speed_deg_s = speed_deg_s;
   return config;
@@ -79,10 +79,10 @@ struct Marks {
   std::vector<std::size_t> output_index;
 };
 
-Marks run_with_commands(GatewayHarness& harness, Simulator& simulator, const std::vector<Scripted>& script) {
+Marks run_with_commands(GatewayHarness& harness, sim::Simulator& simulator, const std::vector<Scripted>& script) {
   Marks marks;
   std::size_t next = 0;
-  SimFrame sim;
+  sim::SimFrame sim;
   while (simulator.next(sim)) {
     harness.feed(sim.frame, sim.angle_deg, sim.faulty);
     while (next < script.size() && static_cast<double>(sim.time_ns) * 1e-9 >= script[next].at_s) {
@@ -136,7 +136,7 @@ double mean_angle(const std::vector<test::AngleOut>& out, std::size_t from, std:
 TEST(Commands, SetZeroAtRestIsDoneAndZeroesTheAngle) {
   CalibratedGateway run(make_simulator(at_rest(37.0, 1.0, 21)));
   ASSERT_TRUE(run.ready());
-  Simulator& simulator = run.simulator;
+  sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.5, kSetZero, 42}});
   ASSERT_EQ(harness.acks[0].size(), 1u);
@@ -168,7 +168,7 @@ TEST(Commands, SetZeroAtRestIsDoneAndZeroesTheAngle) {
 TEST(Commands, SetZeroWhileTurningIsRefusedAndChangesNothing) {
   CalibratedGateway run(make_simulator(turning(30.0, 1.5, 22)));  // 30 °/s: above the 5 °/s guard
   ASSERT_TRUE(run.ready());
-  Simulator& simulator = run.simulator;
+  sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.7, kSetZero, 7}});
   ASSERT_EQ(harness.acks[0].size(), 1u);
@@ -191,7 +191,7 @@ TEST(Commands, SetZeroWhileTurningIsRefusedAndChangesNothing) {
 TEST(Commands, SetZeroBelowTheRateGuardIsDone) {
   CalibratedGateway run(make_simulator(turning(2.0, 1.0, 23)));  // 2 °/s: creeping, below 5 °/s
   ASSERT_TRUE(run.ready());
-  Simulator& simulator = run.simulator;
+  sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.5, kSetZero, 8}});
   ASSERT_EQ(harness.acks[0].size(), 1u);
@@ -206,7 +206,7 @@ TEST(Commands, SetZeroBelowTheRateGuardIsDone) {
 TEST(Commands, CommandWithABadCrcIsRefusedE2e) {
   CalibratedGateway run(make_simulator(at_rest(-120.0, 1.0, 24)));
   ASSERT_TRUE(run.ready());
-  Simulator& simulator = run.simulator;
+  sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.4, kSetZero, 1, true}, {0.7, kSetZero, 2}});
   ASSERT_EQ(harness.acks[0].size(), 2u);
@@ -230,7 +230,7 @@ TEST(Commands, ACommandReplayedAfterAReloadIsRefusedAsRepeated) {
   // the reload and sent again after it is a repeat, not a fresh start.
   CalibratedGateway run(make_simulator(at_rest(40.0, 0.5, 25)));
   ASSERT_TRUE(run.ready());
-  Simulator& simulator = run.simulator;
+  sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
   harness.run(simulator);
   const std::int64_t t = harness.outputs.back().timestamp_ns;
@@ -249,7 +249,7 @@ TEST(Commands, DisabledCommandsAreRefused) {
   test::TempDir dir;
   auto simulator = make_simulator(at_rest(80.0, 1.0, 25));
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
-  GatewayConfig config = config_in(dir);
+  config::GatewayConfig config = config_in(dir);
   config.sensors[0].commands_enabled = false;
   GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
@@ -270,7 +270,7 @@ TEST(Commands, DisabledCommandsAreRefused) {
 TEST(Commands, ClearZeroRestoresTheAngle) {
   CalibratedGateway run(make_simulator(at_rest(37.0, 1.2, 26)));
   ASSERT_TRUE(run.ready());
-  Simulator& simulator = run.simulator;
+  sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
   const Marks marks = run_with_commands(harness, simulator, {{0.4, kSetZero, 3}, {0.8, kClearZero, 4}});
   ASSERT_EQ(harness.acks[0].size(), 2u);
@@ -297,7 +297,7 @@ TEST(Commands, ResetOnlineReturnsToTheEolSet) {
   test::TempDir dir;
   // The EOL set is the sensor's truth except for 3 % offsets and a 4 % amplitude error: the online
   // estimate moves away from it while the sensor turns (180 °/s, 3 turns before the reset).
-  SimulatorConfig sim_config = turning(180.0, 8.0, 27);
+  sim::SimulatorConfig sim_config = turning(180.0, 8.0, 27);
   auto simulator = make_simulator(sim_config);
   calib::SensorCalibration eol = test::truth_calibration(simulator, {25.0});
   eol.eol[0].params.offset_x += 300.0;
@@ -343,12 +343,12 @@ TEST(Commands, ResetOnlineReturnsToTheEolSet) {
 
 TEST(Commands, ResetOnlineClearsTheStoredOnlineState) {
   test::TempDir dir;
-  SimulatorConfig sim_config = turning(180.0, 5.0, 28);
+  sim::SimulatorConfig sim_config = turning(180.0, 5.0, 28);
   auto simulator = make_simulator(sim_config);
   calib::SensorCalibration eol = test::truth_calibration(simulator, {25.0});
   eol.eol[0].params.offset_x += 300.0;
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", eol));
-  GatewayConfig config = config_in(dir);
+  config::GatewayConfig config = config_in(dir);
   {
     GatewayHarness harness(config);
     ASSERT_TRUE(harness.ok());
@@ -384,7 +384,7 @@ TEST(Commands, SaveWritesTheZeroToTheStoreBeforeTheAck) {
   GatewayHarness harness(config_in(dir));
   ASSERT_TRUE(harness.ok());
   // Feed up to the SAVE, then look at the file right after its ack, before any flush.
-  SimFrame sim;
+  sim::SimFrame sim;
   bool zeroed = false;
   while (simulator.next(sim)) {
     harness.feed(sim.frame, sim.angle_deg);
@@ -438,15 +438,15 @@ TEST(Commands, SetZeroWithoutAValidAngleAndUnknownCommandsAreRefused) {
 
 TEST(Commands, CommandsForSensorTwoDoNotTouchSensorOne) {
   test::TempDir dir;
-  GatewayConfig config = config_in(dir);
-  config.sensors = {SensorConfig{}, SensorConfig{}};
+  config::GatewayConfig config = config_in(dir);
+  config.sensors = {config::SensorConfig{}, config::SensorConfig{}};
   config.sensors[1].number = 2;
-  SimulatorConfig one = at_rest(45.0, 1.0, 32), two = at_rest(-30.0, 1.0, 33);
+  sim::SimulatorConfig one = at_rest(45.0, 1.0, 32), two = at_rest(-30.0, 1.0, 33);
   two.sensor = 2;
   auto sim1 = make_simulator(one), sim2 = make_simulator(two);
   GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
-  SimFrame a, b;
+  sim::SimFrame a, b;
   bool sent = false;
   while (sim1.next(a) && sim2.next(b)) {
     harness.feed(a.frame, a.angle_deg);

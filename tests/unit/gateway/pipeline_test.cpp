@@ -18,17 +18,17 @@ using test::error_stats;
 using test::GatewayHarness;
 using test::make_simulator;
 
-GatewayConfig config_in(const test::TempDir& dir) {
-  GatewayConfig config;
+config::GatewayConfig config_in(const test::TempDir& dir) {
+  config::GatewayConfig config;
   config.calib_path = (dir.path() / "calib.json").string();
   return config;
 }
 
-SimulatorConfig sweep(double duration_s = 8.0) {
-  SimulatorConfig config;
+sim::SimulatorConfig sweep(double duration_s = 8.0) {
+  sim::SimulatorConfig config;
   config.seed = 7;
   config.duration_s = duration_s;
-  config.motion.kind = MotionKind::kSineSweep;
+  config.motion.kind = sim::MotionKind::kSineSweep;
   config.motion.sweep_turns = 1.5;
   config.motion.sweep_period_s = 4.0;
   return config;
@@ -60,10 +60,10 @@ TEST(Pipeline, CalibratedSensorPublishesTheTrueMultiTurnAngle) {
 
 TEST(Pipeline, UncalibratedSensorPublishesAndAdaptsOnline) {
   test::TempDir dir;
-  SimulatorConfig sim_config;
+  sim::SimulatorConfig sim_config;
   sim_config.seed = 11;
   sim_config.duration_s = 12.0;
-  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.motion.kind = sim::MotionKind::kConstantSpeed;
   sim_config.motion.speed_deg_s = 120.0;
   sim_config.sensor_model.params.offset_x = 400;   // 4 % of A
   sim_config.sensor_model.params.offset_y = -300;
@@ -91,8 +91,8 @@ TEST(Pipeline, UncalibratedSensorPublishesAndAdaptsOnline) {
 
 TEST(Pipeline, TemperatureTableFollowsARamp) {
   test::TempDir dir;
-  SimulatorConfig sim_config = sweep(10.0);
-  sim_config.temperature.kind = TemperatureKind::kRamp;
+  sim::SimulatorConfig sim_config = sweep(10.0);
+  sim_config.temperature.kind = sim::TemperatureKind::kRamp;
   sim_config.temperature.ramp_from_c = -20.0;
   sim_config.temperature.ramp_to_c = 85.0;
   sim_config.temperature.ramp_duration_s = 10.0;
@@ -100,8 +100,8 @@ TEST(Pipeline, TemperatureTableFollowsARamp) {
   sim_config.drift.amplitude_y_rel_per_c = -0.0008;
   auto simulator = make_simulator(sim_config);
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {-20.0, 85.0})));
-  GatewayConfig config = config_in(dir);
-  config.sensors[0].online = OnlineMethod::kOff;
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].online = config::OnlineMethod::kOff;
   GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
   harness.run(simulator);
@@ -111,7 +111,7 @@ TEST(Pipeline, TemperatureTableFollowsARamp) {
 }
 
 struct FaultCase {
-  FaultKind kind;
+  sim::FaultKind kind;
   std::uint32_t count;
 };
 
@@ -120,10 +120,10 @@ class PipelineFaults : public ::testing::TestWithParam<FaultCase> {};
 TEST_P(PipelineFaults, InjectedFaultIsCountedFlaggedAndNeverValid) {
   const FaultCase fault = GetParam();
   test::TempDir dir;
-  SimulatorConfig sim_config;
+  sim::SimulatorConfig sim_config;
   sim_config.seed = 3;
   sim_config.duration_s = 3.0;
-  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.motion.kind = sim::MotionKind::kConstantSpeed;
   sim_config.faults.push_back({fault.kind, 1.0, fault.count, 0.5, 3});
   auto simulator = make_simulator(sim_config);
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
@@ -143,27 +143,27 @@ TEST_P(PipelineFaults, InjectedFaultIsCountedFlaggedAndNeverValid) {
     if (a.signal_fault || a.input_error) ++flagged;
   }
   switch (fault.kind) {
-    case FaultKind::kBadCrc:
+    case sim::FaultKind::kBadCrc:
       EXPECT_EQ(counters.e2e.crc_error, injected);
       EXPECT_EQ(invalid_faulty, faulty_outputs);
       break;
-    case FaultKind::kRepeated:
+    case sim::FaultKind::kRepeated:
       EXPECT_EQ(counters.e2e.repeated, injected);
       EXPECT_EQ(invalid_faulty, injected) << "the copy is rejected, never used";
       break;
-    case FaultKind::kDropped:
+    case sim::FaultKind::kDropped:
       EXPECT_EQ(counters.e2e.lost_frames, injected);
       break;
-    case FaultKind::kCounterGap:
+    case sim::FaultKind::kCounterGap:
       // A skip of 2 values is within max_delta (3): accepted, the skipped values counted lost.
       EXPECT_EQ(counters.e2e.lost_frames, simulator.fault_counts().counter_values_skipped);
       break;
-    case FaultKind::kSaturated:
-    case FaultKind::kMagnetLoss:
+    case sim::FaultKind::kSaturated:
+    case sim::FaultKind::kMagnetLoss:
       EXPECT_EQ(counters.status_faults, injected);
       EXPECT_EQ(invalid_faulty, faulty_outputs);
       break;
-    case FaultKind::kStuck:
+    case sim::FaultKind::kStuck:
       // Frozen x and y are plausible at first; after stuck_frames (100) they are flagged.
       EXPECT_GE(counters.stuck_faults, 3u * (fault.count - 100u));
       EXPECT_LE(counters.stuck_faults, 3u * (fault.count - 100u + 2u));
@@ -171,7 +171,7 @@ TEST_P(PipelineFaults, InjectedFaultIsCountedFlaggedAndNeverValid) {
   }
   EXPECT_GT(flagged, 0u) << "the fault raised SIGNAL_FAULT or INPUT_ERROR";
   // INPUT_ERROR is held for 100 ms after an E2E event.
-  if (fault.kind == FaultKind::kBadCrc) {
+  if (fault.kind == sim::FaultKind::kBadCrc) {
     std::size_t held = 0;
     for (const auto& a : out) held += a.input_error ? 1 : 0;
     EXPECT_GE(held, 3u * 100u) << "three events, each holding INPUT_ERROR for 100 ms at 1 kHz";
@@ -182,19 +182,19 @@ TEST_P(PipelineFaults, InjectedFaultIsCountedFlaggedAndNeverValid) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllKinds, PipelineFaults,
-                         ::testing::Values(FaultCase{FaultKind::kBadCrc, 2}, FaultCase{FaultKind::kRepeated, 1},
-                                           FaultCase{FaultKind::kDropped, 2}, FaultCase{FaultKind::kCounterGap, 2},
-                                           FaultCase{FaultKind::kSaturated, 5}, FaultCase{FaultKind::kMagnetLoss, 5},
-                                           FaultCase{FaultKind::kStuck, 150}),
+                         ::testing::Values(FaultCase{sim::FaultKind::kBadCrc, 2}, FaultCase{sim::FaultKind::kRepeated, 1},
+                                           FaultCase{sim::FaultKind::kDropped, 2}, FaultCase{sim::FaultKind::kCounterGap, 2},
+                                           FaultCase{sim::FaultKind::kSaturated, 5}, FaultCase{sim::FaultKind::kMagnetLoss, 5},
+                                           FaultCase{sim::FaultKind::kStuck, 150}),
                          [](const ::testing::TestParamInfo<FaultCase>& param_info) {
                            return std::string(to_string(param_info.param.kind));
                          });
 
 TEST(Pipeline, AngleStepFasterThanMaxRateIsASignalFault) {
   test::TempDir dir;
-  SimulatorConfig sim_config;
+  sim::SimulatorConfig sim_config;
   sim_config.duration_s = 2.0;
-  sim_config.motion.kind = MotionKind::kSteps;
+  sim_config.motion.kind = sim::MotionKind::kSteps;
   sim_config.motion.step_deg = 40.0;
   sim_config.motion.step_transition_s = 0.0;  // an instantaneous 40° jump: 40000 °/s at 1 kHz
   sim_config.motion.step_dwell_s = 0.5;
@@ -214,8 +214,8 @@ TEST(Pipeline, AngleStepFasterThanMaxRateIsASignalFault) {
 
 TEST(Pipeline, NoValidAngleBeforeTheFirstFrameAndNoNaN) {
   test::TempDir dir;
-  GatewayConfig config = config_in(dir);
-  config.sensors[0].mode = OutputMode::kCyclic;
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].mode = config::OutputMode::kCyclic;
   GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
   harness.tick_until(1'000'000'000);  // start the schedule at t = 1 s
@@ -231,12 +231,12 @@ TEST(Pipeline, NoValidAngleBeforeTheFirstFrameAndNoNaN) {
 
 TEST(Pipeline, CyclicModeGoesStaleWhenInputStops) {
   test::TempDir dir;
-  SimulatorConfig sim_config;
+  sim::SimulatorConfig sim_config;
   sim_config.duration_s = 1.0;
-  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.motion.kind = sim::MotionKind::kConstantSpeed;
   auto simulator = make_simulator(sim_config);
-  GatewayConfig config = config_in(dir);
-  config.sensors[0].mode = OutputMode::kCyclic;
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].mode = config::OutputMode::kCyclic;
   GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
   harness.run(simulator);
@@ -253,22 +253,22 @@ TEST(Pipeline, CyclicModeGoesStaleWhenInputStops) {
 // only a silence longer than max_delta cycles resynchronises.
 TEST(Pipeline, CounterExplainsGapsOfASenderSlowerThanItsDbcCycle) {
   test::TempDir dir;
-  SimulatorConfig sim_config;
+  sim::SimulatorConfig sim_config;
   sim_config.seed = 91;
   sim_config.rate_hz = 200.0;
   sim_config.duration_s = 4.0;
-  sim_config.motion.kind = MotionKind::kConstantSpeed;
-  sim_config.faults.push_back({FaultKind::kBadCrc, 0.5, 2, 0.0, 1});
-  sim_config.faults.push_back({FaultKind::kDropped, 1.5, 2, 0.0, 1});
-  sim_config.faults.push_back({FaultKind::kCounterGap, 2.0, 2, 0.0, 1});
-  sim_config.faults.push_back({FaultKind::kDropped, 3.0, 31, 0.0, 1});  // 160 ms: the counter wraps to delta 0
+  sim_config.motion.kind = sim::MotionKind::kConstantSpeed;
+  sim_config.faults.push_back({sim::FaultKind::kBadCrc, 0.5, 2, 0.0, 1});
+  sim_config.faults.push_back({sim::FaultKind::kDropped, 1.5, 2, 0.0, 1});
+  sim_config.faults.push_back({sim::FaultKind::kCounterGap, 2.0, 2, 0.0, 1});
+  sim_config.faults.push_back({sim::FaultKind::kDropped, 3.0, 31, 0.0, 1});  // 160 ms: the counter wraps to delta 0
   auto simulator = make_simulator(sim_config);
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
   GatewayHarness harness(config_in(dir));
   ASSERT_TRUE(harness.ok());
   std::mt19937 jitter_rng(91);
   std::uniform_int_distribution<std::int64_t> jitter_ns(-600'000, 600'000);
-  gateway::SimFrame sim;
+  sim::SimFrame sim;
   while (simulator.next(sim)) {
     sim.frame.timestamp_ns += jitter_ns(jitter_rng);
     harness.feed(sim.frame, sim.angle_deg, sim.faulty);
@@ -285,9 +285,9 @@ TEST(Pipeline, CounterExplainsGapsOfASenderSlowerThanItsDbcCycle) {
 
 TEST(Pipeline, AngleBeyondTheSignalRangeSaturatesInvalid) {
   test::TempDir dir;
-  SimulatorConfig sim_config;
+  sim::SimulatorConfig sim_config;
   sim_config.duration_s = 7.0;
-  sim_config.motion.kind = MotionKind::kConstantSpeed;
+  sim_config.motion.kind = sim::MotionKind::kConstantSpeed;
   sim_config.motion.speed_deg_s = 720.0;  // 5040° after 7 s; ANGLE holds ±4194.304°
   auto simulator = make_simulator(sim_config);
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
@@ -302,17 +302,17 @@ TEST(Pipeline, AngleBeyondTheSignalRangeSaturatesInvalid) {
 
 TEST(Pipeline, TwoSensorsInOneGatewayStayApart) {
   test::TempDir dir;
-  GatewayConfig config = config_in(dir);
-  config.sensors = {SensorConfig{}, SensorConfig{}};
+  config::GatewayConfig config = config_in(dir);
+  config.sensors = {config::SensorConfig{}, config::SensorConfig{}};
   config.sensors[1].number = 2;
-  SimulatorConfig one = sweep(2.0), two = sweep(2.0);
+  sim::SimulatorConfig one = sweep(2.0), two = sweep(2.0);
   two.sensor = 2;
-  two.motion.kind = MotionKind::kConstantSpeed;
+  two.motion.kind = sim::MotionKind::kConstantSpeed;
   two.motion.speed_deg_s = -45.0;
   auto sim1 = make_simulator(one), sim2 = make_simulator(two);
   GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
-  SimFrame a, b;
+  sim::SimFrame a, b;
   bool more_a = sim1.next(a), more_b = sim2.next(b);
   while (more_a || more_b) {
     if (more_a && (!more_b || a.frame.timestamp_ns <= b.frame.timestamp_ns)) {

@@ -72,24 +72,24 @@ struct Fixture {
   std::uint64_t bad_crc = 0;
 
   Fixture() {
-    SimulatorConfig config;
+    sim::SimulatorConfig config;
     config.seed = kSeed;
     config.duration_s = 2.0;
-    config.motion.kind = MotionKind::kSineSweep;
+    config.motion.kind = sim::MotionKind::kSineSweep;
     config.motion.sweep_turns = 1.2;
     config.motion.sweep_period_s = 2.0;
-    config.faults.push_back({FaultKind::kBadCrc, 0.5, 2, 0.4, 3});
-    config.faults.push_back({FaultKind::kRepeated, 0.7, 1, 0.0, 1});
+    config.faults.push_back({sim::FaultKind::kBadCrc, 0.5, 2, 0.4, 3});
+    config.faults.push_back({sim::FaultKind::kRepeated, 0.7, 1, 0.0, 1});
     std::printf("replay input: simulator seed %llu\n", static_cast<unsigned long long>(kSeed));
     auto simulator = test::make_simulator(config);
     EXPECT_TRUE(calib::save_calibration(store, test::truth_calibration(simulator, {25.0})));
     // Commands sealed by a tester (the builder harness only seals them; it never sees the frames).
-    GatewayConfig builder_config;
+    config::GatewayConfig builder_config;
     builder_config.calib_path = (dir.path() / "unused.json").string();
     test::GatewayHarness builder(builder_config, false);
     auto writer = protocol::CandumpWriter::open(input.string());
     EXPECT_TRUE(writer) << (writer ? "" : writer.error().message);
-    SimFrame sim;
+    sim::SimFrame sim;
     int commands = 0;
     while (simulator.next(sim)) {
       EXPECT_TRUE(writer->write(sim.frame, "vcan0"));
@@ -101,12 +101,12 @@ struct Fixture {
       }
     }
     EXPECT_TRUE(writer->close());
-    bad_crc = simulator.fault_counts()[FaultKind::kBadCrc];
+    bad_crc = simulator.fault_counts()[sim::FaultKind::kBadCrc];
     EXPECT_EQ(sensor_frames, simulator.summary().sensor_frames);
   }
 
-  GatewayConfig config() const {
-    GatewayConfig c;
+  config::GatewayConfig config() const {
+    config::GatewayConfig c;
     c.calib_path = store.string();
     return c;
   }

@@ -25,8 +25,8 @@ constexpr std::int64_t kEpochA = 1'700'000'000'000'000'000;
 constexpr std::int64_t kEpochB = 1'700'000'100'000'000'000;  // 100 s later
 constexpr double kSweepEndDeg = 2.3 * 360.0;                // 828°: turn 2, 108° into it
 
-GatewayConfig config_in(const test::TempDir& dir) {
-  GatewayConfig config;
+config::GatewayConfig config_in(const test::TempDir& dir) {
+  config::GatewayConfig config;
   config.calib_path = (dir.path() / "calib.json").string();
   return config;
 }
@@ -34,24 +34,24 @@ GatewayConfig config_in(const test::TempDir& dir) {
 std::filesystem::path store_of(const test::TempDir& dir) { return dir.path() / "calib.json"; }
 
 // A quarter of a sine sweep: from 0° to +2.3 turns in 2 s, ending at rest (peak 650 °/s).
-SimulatorConfig sweep_to_end(std::uint64_t seed) {
-  SimulatorConfig config;
+sim::SimulatorConfig sweep_to_end(std::uint64_t seed) {
+  sim::SimulatorConfig config;
   config.seed = seed;
   config.epoch_ns = kEpochA;
   config.duration_s = 2.0;
-  config.motion.kind = MotionKind::kSineSweep;
+  config.motion.kind = sim::MotionKind::kSineSweep;
   config.motion.sweep_turns = 2.3;
   config.motion.sweep_period_s = 8.0;
   std::printf("sweep seed %llu\n", static_cast<unsigned long long>(seed));
   return config;
 }
 
-SimulatorConfig rest_at(double angle_deg, std::int64_t epoch_ns, double duration_s, std::uint64_t seed) {
-  SimulatorConfig config;
+sim::SimulatorConfig rest_at(double angle_deg, std::int64_t epoch_ns, double duration_s, std::uint64_t seed) {
+  sim::SimulatorConfig config;
   config.seed = seed;
   config.epoch_ns = epoch_ns;
   config.duration_s = duration_s;
-  config.motion.kind = MotionKind::kStandstill;
+  config.motion.kind = sim::MotionKind::kStandstill;
   config.motion.start_deg = angle_deg;
   std::printf("rest at %.1f°, seed %llu\n", angle_deg, static_cast<unsigned long long>(seed));
   return config;
@@ -120,7 +120,7 @@ TEST_P(RestartTurnUnknown, FarFromTheStoredAngleUntilSetZero) {
   auto simulator = make_simulator(rest_at(kSweepEndDeg + delta, kEpochB, 1.0, 43));
   GatewayHarness b(config_in(dir));
   ASSERT_TRUE(b.ok());
-  SimFrame sim;
+  sim::SimFrame sim;
   std::size_t before_zero = 0;
   while (simulator.next(sim)) {
     b.feed(sim.frame, sim.angle_deg);
@@ -160,11 +160,11 @@ INSTANTIATE_TEST_SUITE_P(Deltas, RestartTurnUnknown, ::testing::Values(150.0, -1
 // After gateway A, gateway B under the reset policy with the wheel at rest 150° past A's last
 // angle (978°: too far, the turn is unknown), for 0.5 s.
 std::unique_ptr<GatewayHarness> restart_far_under_reset_policy(const test::TempDir& dir, std::uint64_t seed,
-                                                               OutputMode mode = OutputMode::kEvent) {
+                                                               config::OutputMode mode = config::OutputMode::kEvent) {
   run_gateway_a(dir);
   auto simulator = make_simulator(rest_at(kSweepEndDeg + 150.0, kEpochB, 0.5, seed));
-  GatewayConfig config = config_in(dir);
-  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].turn_unknown_policy = config::TurnUnknownPolicy::kReset;
   config.sensors[0].mode = mode;
   auto b = std::make_unique<GatewayHarness>(config);
   if (b->ok()) b->run(simulator);
@@ -237,7 +237,7 @@ TEST(Restart, ResetPolicyPublishesOneTurnUnknownFrameBeforeTheSettledAngle) {
 TEST(Restart, ResetPolicyFlagsTheResetOnceInCyclicModeToo) {
   // In cyclic mode the flag waits for the next cyclic ANGLE_OUT, however many inputs come first.
   test::TempDir dir;
-  const auto harness = restart_far_under_reset_policy(dir, 54, OutputMode::kCyclic);
+  const auto harness = restart_far_under_reset_policy(dir, 54, config::OutputMode::kCyclic);
   const GatewayHarness& b = *harness;
   ASSERT_TRUE(b.ok());
   const auto& out = b.angles[0];
@@ -257,13 +257,13 @@ TEST(Restart, SetZeroWhileTurningFastWithTheTurnUnknownIsRefused) {
   // ANGLE_RATE is 0 while the turn is unknown; the guard must see the shaft turning all the same.
   test::TempDir dir;
   run_gateway_a(dir);
-  SimulatorConfig turning = rest_at(kSweepEndDeg + 150.0, kEpochB, 1.0, 55);  // turn unknown
-  turning.motion.kind = MotionKind::kConstantSpeed;
+  sim::SimulatorConfig turning = rest_at(kSweepEndDeg + 150.0, kEpochB, 1.0, 55);  // turn unknown
+  turning.motion.kind = sim::MotionKind::kConstantSpeed;
   turning.motion.speed_deg_s = 90.0;  // far above the 5 °/s guard
   auto simulator = make_simulator(turning);
   GatewayHarness b(config_in(dir));
   ASSERT_TRUE(b.ok());
-  SimFrame sim;
+  sim::SimFrame sim;
   bool sent = false;
   while (simulator.next(sim)) {
     b.feed(sim.frame, sim.angle_deg);
@@ -312,7 +312,7 @@ TEST(Restart, ZeroOffsetSurvivesTheRestart) {
     ASSERT_TRUE(calib::save_calibration(store_of(dir), test::truth_calibration(simulator, {25.0})));
     GatewayHarness a(config_in(dir));
     ASSERT_TRUE(a.ok());
-    SimFrame sim;
+    sim::SimFrame sim;
     bool sent = false;
     while (simulator.next(sim)) {
       a.feed(sim.frame, sim.angle_deg);
@@ -367,22 +367,22 @@ struct GapRun {
 // Turns at 360 °/s for 1.47 s (to about 529°, turn 1), then `gap_s` without input, then the
 // wheel at rest `moved_deg` further. `policy` for the sensor; SET_ZERO `set_zero_after_s` into the
 // rest when given.
-GapRun run_gap(double gap_s, double moved_deg, TurnUnknownPolicy policy = TurnUnknownPolicy::kHold,
+GapRun run_gap(double gap_s, double moved_deg, config::TurnUnknownPolicy policy = config::TurnUnknownPolicy::kHold,
                std::optional<double> set_zero_after_s = std::nullopt) {
   test::TempDir dir;
-  SimulatorConfig first;
+  sim::SimulatorConfig first;
   first.seed = 51;
   first.epoch_ns = kEpochA;
   first.duration_s = 1.47;
-  first.motion.kind = MotionKind::kConstantSpeed;
+  first.motion.kind = sim::MotionKind::kConstantSpeed;
   first.motion.speed_deg_s = 360.0;
   auto sim1 = make_simulator(first);
   EXPECT_TRUE(calib::save_calibration(store_of(dir), test::truth_calibration(sim1, {25.0})));
-  GatewayConfig config = config_in(dir);
+  config::GatewayConfig config = config_in(dir);
   config.sensors[0].turn_unknown_policy = policy;
   GatewayHarness harness(config);
   EXPECT_TRUE(harness.ok());
-  SimFrame sim;
+  sim::SimFrame sim;
   double last_truth = 0;
   std::int64_t last_ns = 0;
   while (sim1.next(sim)) {
@@ -454,7 +454,7 @@ TEST(InputGap, ShortGapKeepsTheTurn) {
 }
 
 TEST(InputGap, ResetPolicyAfterALongGap) {
-  const GapRun run = run_gap(0.3, 120.0, TurnUnknownPolicy::kReset);
+  const GapRun run = run_gap(0.3, 120.0, config::TurnUnknownPolicy::kReset);
   ASSERT_EQ(run.after.size(), 500u);
   EXPECT_FALSE(run.unknown_at_end);
   // The re-base is flagged on its frame, once.
@@ -471,7 +471,7 @@ TEST(InputGap, ResetPolicyAfterALongGap) {
 TEST(InputGap, SetZeroAtRestSettlesTheTurnLostAtSpeed) {
   // Before the gap the wheel turned at 360 °/s; at rest after it, with the turn unknown, the rate
   // guard must judge the rest, not the last rate from before the gap.
-  const GapRun run = run_gap(0.3, 120.0, TurnUnknownPolicy::kHold, 0.3);
+  const GapRun run = run_gap(0.3, 120.0, config::TurnUnknownPolicy::kHold, 0.3);
   ASSERT_EQ(run.after.size(), 500u);
   ASSERT_EQ(run.acks.size(), 1u);
   EXPECT_EQ(run.acks[0].result, static_cast<int>(CommandResult::kDone));

@@ -21,7 +21,7 @@
 
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/gateway.hpp"
-#include "anglegw/gateway/simulator.hpp"
+#include "anglegw/sim/simulator.hpp"
 #include "gateway_harness.hpp"
 
 namespace anglegw::gateway {
@@ -31,23 +31,23 @@ constexpr std::uint64_t kSeed = 20261213;
 constexpr int kIterations = 40;
 constexpr double kSweepTurns = 3.0;  // ±1080°, peak 1696 °/s (below the 2000 °/s plausibility limit)
 
-SimulatorConfig fast_sweep(std::uint64_t seed) {
-  SimulatorConfig config;
+sim::SimulatorConfig fast_sweep(std::uint64_t seed) {
+  sim::SimulatorConfig config;
   config.seed = seed;
   config.duration_s = 100000.0;  // never runs out before the kill
-  config.motion.kind = MotionKind::kSineSweep;
+  config.motion.kind = sim::MotionKind::kSineSweep;
   config.motion.sweep_turns = kSweepTurns;
   config.motion.sweep_period_s = 4.0;
   return config;
 }
 
-GatewayConfig crash_config(const std::filesystem::path& store) {
-  GatewayConfig config;
+config::GatewayConfig crash_config(const std::filesystem::path& store) {
+  config::GatewayConfig config;
   config.calib_path = store.string();
   config.sensors[0].online_persist_interval_s = 0.01;
   // Each child starts at 0° while the store holds wherever the last one was killed: re-base at
   // once (a turn change, so an urgent write) instead of holding TURN_UNKNOWN.
-  config.sensors[0].turn_unknown_policy = TurnUnknownPolicy::kReset;
+  config.sensors[0].turn_unknown_policy = config::TurnUnknownPolicy::kReset;
   return config;
 }
 
@@ -58,14 +58,14 @@ GatewayConfig crash_config(const std::filesystem::path& store) {
                              std::uint64_t frames_before_signal) {
   auto gateway = Gateway::create(crash_config(store), [](const std::string&, bool) {}, true);
   if (!gateway) ::_exit(3);
-  auto db = load_simulator_dbc("");
+  auto db = sim::load_simulator_dbc("");
   if (!db) ::_exit(4);
-  auto simulator = Simulator::create(fast_sweep(seed), std::move(db.value()));
+  auto simulator = sim::Simulator::create(fast_sweep(seed), std::move(db.value()));
   if (!simulator) ::_exit(5);
   const char ready = 'R';
   if (::write(ready_fd, &ready, 1) != 1) ::_exit(6);
   OutputBuffer out;
-  SimFrame sim;
+  sim::SimFrame sim;
   std::uint64_t frames = 0;
   while (simulator->next(sim)) {
     gateway.value()->process(sim.frame, out);

@@ -127,7 +127,7 @@ TEST(TurnTracker, GapRechecksContinuity) {
 }
 
 TEST(TurnTracker, ResetPolicyRebasesAndFlagsOnce) {
-  TurnTracker tracker(TurnUnknownPolicy::kReset);
+  TurnTracker tracker(config::TurnUnknownPolicy::kReset);
   tracker.restore({3, 1090.0});
   const auto first = tracker.update(-100.0);
   EXPECT_TRUE(first.turn_unknown);

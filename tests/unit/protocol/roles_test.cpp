@@ -1,6 +1,6 @@
 // Message roles: defaults for the shipped DBC, clear failures for missing names, bindings
 // (gain/offset/invert, magnitude, sign-magnitude, coarse+fine), and production frames emulated
-// from the gateway/configs examples that decode under opendbc's DBCs with valid counter and
+// from the configs/ examples that decode under opendbc's DBCs with valid counter and
 // checksum (checked by implementations written here).
 
 #include "anglegw/protocol/roles.hpp"
@@ -122,7 +122,7 @@ std::uint8_t hyundai_sas11_checksum(std::span<const std::uint8_t> p) {
   return static_cast<std::uint8_t>(x);
 }
 
-// --- the gateway/configs examples, read the way the gateway reads [sensor.roles] / [sensor.e2e] --
+// --- the configs/ examples, read the way the gateway reads [sensor.roles] / [sensor.e2e] --
 
 struct ConfigExample {
   RoleMap map;
@@ -132,7 +132,7 @@ struct ConfigExample {
 
 ConfigExample load_example(const std::string& file) {
   ConfigExample ex;
-  const auto path = anglegw::test::source_dir() / "gateway" / "configs" / file;
+  const auto path = anglegw::test::source_dir() / "configs" / file;
   toml::table root;
   try {
     root = toml::parse_file(path.string());

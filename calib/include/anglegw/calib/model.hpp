@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace anglegw::calib {
 
@@ -42,6 +43,16 @@ struct SensorParams {
   // Sets all harmonic coefficients to zero.
   void clear_harmonics() noexcept { harmonics = {}; }
 };
+
+// A harmonic of the model as amplitude and phase per channel, for reports.
+struct HarmonicInfo {
+  int order = 2;
+  double amplitude = 0.0;    // RMS of the two channels' amplitudes (counts)
+  double phase_deg = 0.0;    // of x: x_h = ax·cos(hθ + φ)
+  double amplitude_x = 0.0, phase_x_deg = 0.0;
+  double amplitude_y = 0.0, phase_y_deg = 0.0;  // y_h = ay·sin(hθ + φ)
+};
+[[nodiscard]] std::vector<HarmonicInfo> harmonic_info(const SensorParams& params);
 
 struct XY {
   double x = 0.0;

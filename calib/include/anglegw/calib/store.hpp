@@ -53,6 +53,10 @@ struct StoreHooks {
   std::function<void(std::string_view stage)> on_stage;
 };
 
+// The store of sensor N for the configured path: `path` itself for sensor 1,
+// "<stem>.sensor<N><ext>" for the others (anglegw-calib.json -> anglegw-calib.sensor2.json).
+[[nodiscard]] std::filesystem::path store_path_for(const std::filesystem::path& path, int sensor_number);
+
 [[nodiscard]] std::filesystem::path backup_path(const std::filesystem::path& path);
 [[nodiscard]] std::filesystem::path temporary_path(const std::filesystem::path& path);
 

@@ -12,28 +12,13 @@
 #include <vector>
 
 #include "anglegw/common/result.hpp"
-#include "anglegw/dbc/codec.hpp"
-#include "anglegw/dbc/database.hpp"
-#include "anglegw/gateway/config.hpp"
+#include "anglegw/config/binding.hpp"
+#include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/pipeline.hpp"
 #include "anglegw/gateway/store_writer.hpp"
 #include "anglegw/protocol/roles.hpp"
 
 namespace anglegw::gateway {
-
-// A loaded DBC with its compiled codec (stable address: roles point into it).
-struct LoadedDbc {
-  std::string name;
-  dbc::Database database;
-  dbc::Codec codec;
-};
-
-// Loads `path` ("" = the embedded anglegw.dbc); warnings go to `warnings`.
-[[nodiscard]] Result<std::unique_ptr<LoadedDbc>, std::string> load_dbc(const std::string& path, bool strict,
-                                                                       std::vector<std::string>* warnings = nullptr);
-
-// The role map of a sensor: shipped defaults for its number, then the config's overrides.
-[[nodiscard]] Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor);
 
 // Transport counters of a live run, for the --stats line.
 struct LinkStats {
@@ -48,7 +33,7 @@ class Gateway {
 
   // Loads the DBCs and calibration stores and builds the pipelines. `persist` false: never write
   // the stores (replay runs that must not touch a bench's store).
-  [[nodiscard]] static Result<std::unique_ptr<Gateway>, std::string> create(const GatewayConfig& config,
+  [[nodiscard]] static Result<std::unique_ptr<Gateway>, std::string> create(const config::GatewayConfig& config,
                                                                             LogFunction log, bool persist = true);
   ~Gateway();
 
@@ -64,7 +49,7 @@ class Gateway {
   void flush_stores();
   // SIGHUP: rebuilds the pipelines from a new config and the stores, keeping their runtime state.
   // On failure the running gateway is unchanged and the error is returned.
-  [[nodiscard]] Result<void, std::string> reload(const GatewayConfig& config);
+  [[nodiscard]] Result<void, std::string> reload(const config::GatewayConfig& config);
 
   void set_bus_state(BusStateValue state) noexcept;
   void add_dropped(std::size_t sensor_index, std::uint64_t frames) noexcept;
@@ -74,7 +59,7 @@ class Gateway {
   [[nodiscard]] const std::vector<SensorPipeline>& pipelines() const { return pipelines_; }
   // Which pipeline an output frame came from (by its id), or -1.
   [[nodiscard]] int sensor_index_of_output(const protocol::Frame& frame) const noexcept;
-  [[nodiscard]] const GatewayConfig& config() const { return config_; }
+  [[nodiscard]] const config::GatewayConfig& config() const { return config_; }
   [[nodiscard]] bool any_fd_output() const noexcept;
   // One JSON object (a line) with every counter: for --stats.
   [[nodiscard]] std::string stats_json(std::int64_t now_ns, const LinkStats* link = nullptr) const;
@@ -82,13 +67,12 @@ class Gateway {
  private:
   Gateway() = default;
   struct Build;
-  [[nodiscard]] static Result<Build, std::string> build(const GatewayConfig& config, const LogFunction& log);
+  [[nodiscard]] static Result<Build, std::string> build(const config::GatewayConfig& config, const LogFunction& log);
   static bool save_pipeline(void* context, const SensorPipeline& pipeline);
 
-  GatewayConfig config_;
+  config::GatewayConfig config_;
   LogFunction log_;
-  std::vector<std::unique_ptr<LoadedDbc>> dbcs_;
-  std::vector<std::unique_ptr<protocol::ResolvedRoles>> roles_;
+  config::Binding binding_;  // the DBCs and each pipeline's roles (same order as pipelines_)
   std::vector<SensorPipeline> pipelines_;
   std::vector<std::filesystem::path> store_paths_;
   std::vector<std::uint64_t> posted_generation_;

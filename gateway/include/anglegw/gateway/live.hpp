@@ -7,7 +7,7 @@
 #include <string>
 
 #include "anglegw/common/result.hpp"
-#include "anglegw/gateway/config.hpp"
+#include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/gateway.hpp"
 
 namespace anglegw::gateway {
@@ -15,7 +15,7 @@ namespace anglegw::gateway {
 struct LiveOptions {
   double stats_interval_s = 0.0;  // > 0: one JSON line of counters per interval on stdout
   // SIGHUP: produces the new configuration (file + the command line's overrides).
-  std::function<Result<GatewayConfig, std::string>()> reload_config;
+  std::function<Result<config::GatewayConfig, std::string>()> reload_config;
   // For tests and `--duration`: stop after this many seconds (0: run until a signal).
   double duration_s = 0.0;
 };

@@ -21,7 +21,7 @@
 #include "anglegw/calib/online.hpp"
 #include "anglegw/calib/store.hpp"
 #include "anglegw/common/result.hpp"
-#include "anglegw/gateway/config.hpp"
+#include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/rate_estimator.hpp"
 #include "anglegw/gateway/turn_tracker.hpp"
 #include "anglegw/protocol/e2e.hpp"
@@ -94,7 +94,7 @@ class SensorPipeline {
  public:
   // `roles` must outlive the pipeline. `stored`: the sensor's calibration store content (EOL sets,
   // online state, zero, turn state), or nullopt when there is none yet.
-  [[nodiscard]] static Result<SensorPipeline, std::string> create(const SensorConfig& config,
+  [[nodiscard]] static Result<SensorPipeline, std::string> create(const config::SensorConfig& config,
                                                                   const protocol::ResolvedRoles& roles,
                                                                   const std::optional<calib::SensorCalibration>& stored);
 
@@ -137,10 +137,10 @@ class SensorPipeline {
   [[nodiscard]] double online_quality() const noexcept { return online_quality_; }
   // The input cycle as measured over the last second of frames (the configured one before that).
   [[nodiscard]] double input_period_ms() const noexcept { return static_cast<double>(input_period_ns_) * 1e-6; }
-  [[nodiscard]] const SensorConfig& config() const noexcept { return config_; }
+  [[nodiscard]] const config::SensorConfig& config() const noexcept { return config_; }
 
  private:
-  SensorPipeline(const SensorConfig& config, const protocol::ResolvedRoles& roles);
+  SensorPipeline(const config::SensorConfig& config, const protocol::ResolvedRoles& roles);
 
   struct Sample {  // one decoded sensor frame that passed the signal checks
     double x = 0.0, y = 0.0;
@@ -168,7 +168,7 @@ class SensorPipeline {
   [[nodiscard]] std::int64_t input_timeout_ns() const noexcept;
   [[nodiscard]] std::int64_t counter_gap_limit_ns() const noexcept;
 
-  SensorConfig config_;
+  config::SensorConfig config_;
   const protocol::ResolvedRoles* roles_;
   const protocol::BoundMessage* input_ = nullptr;
   const protocol::BoundMessage* command_ = nullptr;

@@ -8,12 +8,9 @@
 #include <cmath>
 #include <cstdint>
 
-namespace anglegw::gateway {
+#include "anglegw/config/gateway_config.hpp"
 
-enum class TurnUnknownPolicy : std::uint8_t {
-  kHold,   // stay unknown until SET_ZERO
-  kReset,  // start again at turn 0, as on a first start (flagged once with TURN_UNKNOWN)
-};
+namespace anglegw::gateway {
 
 struct TurnState {
   std::int64_t turn_count = 0;
@@ -23,7 +20,7 @@ struct TurnState {
 
 class TurnTracker {
  public:
-  explicit TurnTracker(TurnUnknownPolicy policy = TurnUnknownPolicy::kHold) : policy_(policy) {}
+  explicit TurnTracker(config::TurnUnknownPolicy policy = config::TurnUnknownPolicy::kHold) : policy_(policy) {}
 
   // A restored state from the store: the next update() checks the ±90° rule against it.
   void restore(const TurnState& state);
@@ -47,7 +44,7 @@ class TurnTracker {
   [[nodiscard]] TurnState state() const { return {turn_count_, angle_deg_}; }
 
  private:
-  TurnUnknownPolicy policy_;
+  config::TurnUnknownPolicy policy_;
   bool has_angle_ = false;       // angle_deg_ is a trusted continuous angle
   bool check_pending_ = false;   // next update must pass the ±90° rule against angle_deg_
   bool unknown_ = false;

@@ -1,0 +1,58 @@
+// Shared set-up of the bench-log commands (calibrate, report).
+
+#include "bench_log_input.hpp"
+
+#include "anglegw/config/gateway_config.hpp"
+#include "command_registry.hpp"
+
+namespace anglegw::cli {
+
+void add_binding_options(CLI::App& command, BindingFlags& flags) {
+  command.add_option("--config", flags.config,
+                     "gateway configuration whose [gateway] dbc and [[sensor]] role bindings the bench speaks")
+      ->check(CLI::ExistingFile);
+  command.add_option("--dbc", flags.dbc, "DBC file (default: the configuration's, else the embedded anglegw.dbc)");
+}
+
+SensorRoles resolve_sensor_roles(const BindingFlags& flags, int sensor) {
+  config::GatewayConfig gateway_config;
+  gateway_config.sensors.front().number = sensor;
+  if (!flags.config.empty()) {
+    auto loaded = config::load_config(flags.config, gateway_config);
+    if (!loaded) throw CliError(kExitBadData, loaded.error().message);
+    gateway_config = std::move(loaded.value());
+  }
+  if (!flags.dbc.empty()) gateway_config.dbc_path = flags.dbc;
+  auto binding = config::bind(gateway_config);
+  if (!binding) throw CliError(kExitBadData, binding.error());
+  SensorRoles out;
+  out.binding = std::move(binding.value());
+  out.roles = out.binding.roles(sensor);
+  if (out.roles == nullptr)
+    throw CliError(kExitUsage, flags.config + ": no enabled [[sensor]] with number = " + std::to_string(sensor));
+  return out;
+}
+
+void add_pairing_options(CLI::App& command, PairingFlags& flags) {
+  command.add_option("--bench", flags.bench, "auto (default), stepping or continuous")
+      ->check(CLI::IsMember({"auto", "stepping", "continuous"}));
+  command.add_option("--pairing-window", flags.window_ms,
+                     "stepping: largest age of the in-position REF_ANGLE frame, ms (default 20)");
+  command.add_option("--ref-latency", flags.latency_ms,
+                     "continuous: REF_ANGLE reports the angle this many ms late (default 0)");
+  command.add_option("--max-ref-gap", flags.max_gap_ms,
+                     "continuous: largest gap between two REF_ANGLE frames to interpolate, ms (default 50)");
+}
+
+eol::PairingOptions pairing_options(const PairingFlags& flags) {
+  eol::PairingOptions options;
+  options.bench = flags.bench == "stepping"     ? eol::BenchKind::kStepping
+                  : flags.bench == "continuous" ? eol::BenchKind::kContinuous
+                                                : eol::BenchKind::kAuto;
+  options.window_ms = flags.window_ms;
+  options.latency_ms = flags.latency_ms;
+  options.max_gap_ms = flags.max_gap_ms;
+  return options;
+}
+
+}  // namespace anglegw::cli

@@ -1,0 +1,88 @@
+// anglegw report: one self-contained HTML page with the plots that judge a calibration.
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "anglegw/calib/store.hpp"
+#include "anglegw/eol/report.hpp"
+#include "bench_log_input.hpp"
+#include "command_registry.hpp"
+
+namespace anglegw::cli {
+namespace {
+
+struct ReportFlags {
+  std::string log, calib, output, svg_dir;
+  BindingFlags binding;
+  int sensor = 1;
+  PairingFlags pairing;
+};
+
+void write_file(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw CliError(kExitIoError, path.string() + ": cannot write");
+    out << text;
+    if (!out.flush()) throw CliError(kExitIoError, path.string() + ": write failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw CliError(kExitIoError, path.string() + ": " + ec.message());
+}
+
+void report_command(const ReportFlags& flags, int& exit_code) {
+  const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
+  auto log = eol::read_eol_log(flags.log, *sensor.roles);
+  if (!log) throw CliError(kExitIoError, log.error());
+
+  eol::ReportInput input;
+  input.log_name = flags.log;
+  input.options.pairing = pairing_options(flags.pairing);
+  if (!flags.calib.empty()) {
+    const auto path = calib::store_path_for(flags.calib, flags.sensor);
+    auto loaded = calib::load_calibration(path);
+    if (!loaded) throw CliError(kExitBadData, path.string() + ": " + loaded.error().message);
+    input.store = loaded->calibration;
+    input.store_name = path.string();
+  }
+  auto report = eol::make_report(log.value(), input);
+  if (!report) throw CliError(kExitBadData, "report: " + report.error());
+  write_file(flags.output, report->html);
+  if (!flags.svg_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(flags.svg_dir, ec);
+    if (ec) throw CliError(kExitIoError, flags.svg_dir + ": " + ec.message());
+    for (const auto& fig : report->figures)
+      write_file(std::filesystem::path(flags.svg_dir) / (fig.name + ".svg"), "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + fig.svg);
+  }
+  for (const auto& w : report->warnings) std::fprintf(stderr, "anglegw: report: %s\n", w.c_str());
+  std::printf("report: %s written (%zu plots)%s\n", flags.output.c_str(), report->figures.size(),
+              flags.svg_dir.empty() ? "" : (", SVG files in " + flags.svg_dir).c_str());
+  exit_code = kExitSuccess;
+}
+
+void register_report(CLI::App& app, int& exit_code) {
+  auto flags = std::make_shared<ReportFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "report",
+      "Self-contained HTML report of a bench log (inline SVG, no network): Lissajous and angle error before/after, "
+      "error spectrum, parameters against temperature, online parameters over time, table of parameters, "
+      "residuals and the bound.");
+  cmd->add_option("--log", flags->log, "candump log ('-' = stdin)")->required();
+  add_binding_options(*cmd, flags->binding);
+  cmd->add_option("--sensor", flags->sensor, "sensor 1 or 2")->check(CLI::Range(1, 2));
+  cmd->add_option("--calib", flags->calib, "calibration store to judge (default: fit one on the log)");
+  cmd->add_option("--output", flags->output, "HTML file to write")->required();
+  cmd->add_option("--svg", flags->svg_dir, "also write each plot as its own SVG file into this directory");
+  add_pairing_options(*cmd, flags->pairing);
+  cmd->callback([flags, &exit_code]() { report_command(*flags, exit_code); });
+}
+
+const CommandRegistration kRegistration{50, &register_report};
+
+}  // namespace
+}  // namespace anglegw::cli

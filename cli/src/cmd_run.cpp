@@ -1,0 +1,160 @@
+// anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a candump log.
+
+#include <pthread.h>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "anglegw/config/gateway_config.hpp"
+#include "anglegw/gateway/gateway.hpp"
+#include "anglegw/gateway/live.hpp"
+#include "anglegw/gateway/replay.hpp"
+#include "command_registry.hpp"
+
+namespace anglegw::cli {
+namespace {
+
+struct RunFlags {
+  std::string config_path;
+  std::optional<std::string> dbc, iface_in, iface_out, calib, mode, online, log_level;
+  std::vector<int> sensors;
+  std::string replay, output = "-";
+  bool merge = false;
+  double stats_s = 0.0;
+  double duration_s = 0.0;
+  bool no_persist = false;
+};
+
+// Embedded defaults, then the file, then the flags (two passes, so SIGHUP re-applies the flags).
+Result<config::GatewayConfig, std::string> resolve_config(const RunFlags& flags) {
+  config::GatewayConfig config;
+  if (!flags.config_path.empty()) {
+    auto loaded = config::load_config(flags.config_path, config);
+    if (!loaded) return unexpected(loaded.error().message);
+    config = loaded.value();
+  }
+  if (flags.dbc) config.dbc_path = *flags.dbc;
+  if (flags.iface_in) config.iface_in = *flags.iface_in;
+  if (flags.iface_out) config.iface_out = *flags.iface_out;
+  if (flags.calib) config.calib_path = *flags.calib;
+  if (flags.log_level) config.log_level = *flags.log_level;
+  if (flags.stats_s > 0) config.stats_interval_s = flags.stats_s;
+  if (!flags.sensors.empty()) {
+    std::vector<config::SensorConfig> selected;
+    for (int number : flags.sensors) {
+      config::SensorConfig sensor;
+      sensor.number = number;
+      for (const auto& configured : config.sensors)
+        if (configured.number == number) sensor = configured;
+      sensor.enabled = true;
+      selected.push_back(sensor);
+    }
+    config.sensors = selected;
+  }
+  for (auto& sensor : config.sensors) {
+    if (flags.mode) sensor.mode = *flags.mode == "cyclic" ? config::OutputMode::kCyclic : config::OutputMode::kEvent;
+    if (flags.online) {
+      sensor.online = *flags.online == "off"      ? config::OnlineMethod::kOff
+                      : *flags.online == "minmax" ? config::OnlineMethod::kMinMax
+                                                  : config::OnlineMethod::kRls;
+    }
+  }
+  return config;
+}
+
+void setup_logging(const std::string& level) {
+  auto logger = spdlog::stderr_color_mt("anglegw");
+  logger->set_pattern("anglegw: [%l] %v");
+  logger->set_level(spdlog::level::from_str(level));
+  spdlog::set_default_logger(logger);
+}
+
+void run_command(const RunFlags& flags, int& exit_code) {
+  auto config = resolve_config(flags);
+  if (!config) throw CliError(kExitBadData, config.error());
+  const bool replay = !flags.replay.empty();
+  if (spdlog::get("anglegw") == nullptr) setup_logging(config->log_level);
+  if (!replay) {
+    // Block the signals before any thread starts, so the store writer never takes SIGTERM and
+    // the event loop's signalfd sees them all.
+    sigset_t signals;
+    sigemptyset(&signals);
+    sigaddset(&signals, SIGTERM);
+    sigaddset(&signals, SIGINT);
+    sigaddset(&signals, SIGHUP);
+    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  }
+  auto log = [](const std::string& message, bool error) {
+    if (error) spdlog::warn("{}", message);
+    else spdlog::info("{}", message);
+  };
+  // Replays never write the store unless asked (a bench's store must not change by analysis).
+  auto gw = gateway::Gateway::create(config.value(), log, !flags.no_persist && !replay);
+  if (!gw) throw CliError(kExitBadData, gw.error());
+
+  if (replay) {
+    gateway::ReplayOptions options;
+    options.input_path = flags.replay;
+    options.output_path = flags.output;
+    options.iface_out = config->iface_out;
+    options.merge = flags.merge;
+    auto summary = gateway::run_replay(*gw.value(), options);
+    if (!summary) throw CliError(kExitIoError, summary.error());
+    spdlog::info("replay: {} input records, {} output frames, {} malformed lines skipped", summary->input_records,
+                 summary->output_frames, summary->malformed_lines);
+    for (const auto& error : summary->first_errors) spdlog::warn("{}", error);
+    if (flags.stats_s > 0) std::printf("%s\n", gw.value()->stats_json(0).c_str());
+    exit_code = summary->malformed_lines > 0 ? kExitBadData : kExitSuccess;
+    return;
+  }
+  gateway::LiveOptions options;
+  options.stats_interval_s = config->stats_interval_s;
+  options.duration_s = flags.duration_s;
+  options.reload_config = [flags]() { return resolve_config(flags); };
+  auto summary = gateway::run_live(*gw.value(), options);
+  if (!summary) throw CliError(kExitIoError, summary.error());
+  spdlog::info("stopped: {} frames received, {} sent, {} dropped", summary->received, summary->sent,
+               summary->dropped);
+  exit_code = kExitSuccess;
+}
+
+void register_run(CLI::App& app, int& exit_code) {
+  auto flags = std::make_shared<RunFlags>();
+  CLI::App* run = app.add_subcommand(
+      "run",
+      "Run the gateway: sensor frames in, calibrated ANGLE_OUT frames out. With no arguments: the embedded "
+      "anglegw.dbc, vcan0 in and out, sensor 1, store ./anglegw-calib.json. With --replay: the same pipeline "
+      "over a candump log, as fast as it can.");
+  run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)")
+      ->check(CLI::ExistingFile);
+  run->add_option("--dbc", flags->dbc, "DBC file (default: the embedded anglegw.dbc)");
+  run->add_option("--iface-in", flags->iface_in, "interface the sensor frames arrive on (default vcan0)");
+  run->add_option("--iface-out", flags->iface_out, "interface the gateway sends on (default vcan0)");
+  run->add_option("--calib", flags->calib, "calibration store of sensor 1 (default ./anglegw-calib.json)");
+  run->add_option("--sensor", flags->sensors, "sensor(s) to serve, 1 and/or 2 (repeatable)")
+      ->check(CLI::Range(1, 2));
+  run->add_option("--mode", flags->mode, "ANGLE_OUT mode: event (one per input frame) or cyclic")
+      ->check(CLI::IsMember({"event", "cyclic"}));
+  run->add_option("--online", flags->online, "online adaptation: rls, minmax or off")
+      ->check(CLI::IsMember({"rls", "minmax", "off"}));
+  run->add_option("--replay", flags->replay, "replay this candump log instead of reading a socket ('-' = stdin)");
+  run->add_option("--output", flags->output, "replay: write the output frames to this candump log ('-' = stdout)");
+  run->add_flag("--merge", flags->merge, "replay: write the input frames too");
+  run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds");
+  run->add_option("--duration", flags->duration_s, "live: stop after S seconds");
+  run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
+  run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  run->callback([flags, &exit_code]() { run_command(*flags, exit_code); });
+}
+
+const CommandRegistration kRegistration{10, &register_run};
+
+}  // namespace
+}  // namespace anglegw::cli

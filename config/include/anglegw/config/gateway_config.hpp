@@ -1,0 +1,80 @@
+#pragma once
+// The gateway's configuration model: embedded defaults, then a TOML file (`--config`), then
+// command-line flags. Read by the one TOML reader (toml_reader.hpp); every key is documented in
+// docs/configuration.md and configs/gateway.toml.
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "anglegw/common/result.hpp"
+
+namespace anglegw::config {
+
+enum class OutputMode : std::uint8_t {
+  kEvent,   // one ANGLE_OUT per received sensor frame (default)
+  kCyclic,  // ANGLE_OUT at its GenMsgCycleTime with the latest value
+};
+
+enum class OnlineMethod : std::uint8_t { kOff, kRls, kMinMax };
+
+// What the gateway does when it cannot trust the multi-turn count (see gateway/turn_tracker.hpp).
+enum class TurnUnknownPolicy : std::uint8_t {
+  kHold,   // stay unknown until SET_ZERO
+  kReset,  // start again at turn 0, as on a first start (flagged once with TURN_UNKNOWN)
+};
+
+struct SensorConfig {
+  int number = 1;  // 1 or 2: selects the shipped DBC's message names (suffix _2 for sensor 2)
+  bool enabled = true;
+  // Role bindings that replace the defaults: role name -> "MESSAGE.SIGNAL" (see docs/configuration.md).
+  std::map<std::string, std::string> roles;
+  // E2E algorithm per role message ("crc8h2f", "none", ...); empty: from the DBC / defaults.
+  std::map<std::string, std::string> e2e;
+
+  OutputMode mode = OutputMode::kEvent;
+  double cycle_ms = 0.0;              // cyclic mode period; 0: ANGLE_OUT's GenMsgCycleTime
+  double stale_timeout_cycles = 3.0;  // input cycles without a valid frame before INPUT_STALE
+  double input_cycle_ms = 0.0;        // 0: SENSOR_RAW's GenMsgCycleTime
+  double rate_window_ms = 20.0;       // ANGLE_RATE: least-squares slope over this window
+  double max_rate_deg_s = 2000.0;     // plausibility: larger steps raise SIGNAL_FAULT
+  double step_tolerance_deg = 1.0;    // noise allowance on top of the max-rate step
+  int stuck_frames = 100;             // x and y both unchanged this many frames: SIGNAL_FAULT; 0 off
+  double radius_min = 0.6;            // corrected radius band (signal quality)
+  double radius_max = 1.4;
+  double default_temperature_c = 25.0;  // when the input has no temperature role
+  OnlineMethod online = OnlineMethod::kRls;
+  double online_persist_interval_s = 60.0;
+  bool commands_enabled = true;
+  double set_zero_max_rate_deg_s = 5.0;
+  double input_error_hold_ms = 100.0;
+  int counter_max_delta = 3;
+  TurnUnknownPolicy turn_unknown_policy = TurnUnknownPolicy::kHold;
+  double status_cycle_ms = 0.0;       // GW_STATUS period; 0: its GenMsgCycleTime
+  double params_cycle_ms = 0.0;       // CALIB_PARAMS period; 0: its GenMsgCycleTime
+};
+
+struct GatewayConfig {
+  std::string dbc_path;  // empty: the embedded anglegw.dbc
+  std::string iface_in = "vcan0";
+  std::string iface_out = "vcan0";
+  std::string calib_path = "anglegw-calib.json";
+  std::vector<SensorConfig> sensors{SensorConfig{}};
+  double stats_interval_s = 0.0;  // --stats: one JSON line of counters per interval; 0 off
+  std::string log_level = "info";
+  bool strict_dbc = false;
+};
+
+struct ConfigError {
+  std::string message;  // "file:line:col: message" where the TOML parser says where
+};
+
+// Parses a TOML file on top of `base` (keys not in the file keep base's values).
+[[nodiscard]] Result<GatewayConfig, ConfigError> load_config(const std::filesystem::path& path,
+                                                             const GatewayConfig& base = {});
+[[nodiscard]] Result<GatewayConfig, ConfigError> parse_config(std::string_view text, std::string_view name,
+                                                              const GatewayConfig& base = {});
+
+}  // namespace anglegw::config
