@@ -169,7 +169,7 @@ std::unique_ptr<gateway::Gateway> make_gateway(config::OnlineMethod online) {
   config.sensors[0].online = online;
   auto gw = gateway::Gateway::create(config, [](const std::string&, bool) {}, /*persist=*/false);
   if (!gw) {
-    std::fprintf(stderr, "pipeline_bench: Gateway::create: %s\n", gw.error().c_str());
+    std::fprintf(stderr, "pipeline_bench: Gateway::create: %s\n", gw.error().message.c_str());
     std::abort();
   }
   return std::move(gw.value());

@@ -36,12 +36,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   auto sim_config = sim::parse_simulator_config(text, {}, "fuzz.toml");
   if (!sim_config) {
-    if (sim_config.error().empty()) std::abort();
+    if (sim_config.error().message.empty()) std::abort();
     return 0;
   }
   auto simulator = sim::Simulator::create(sim_config.value(), shipped_dbc());
   if (!simulator) {
-    if (simulator.error().empty()) std::abort();
+    if (simulator.error().message.empty()) std::abort();
     return 0;
   }
   sim::SimFrame frame;

@@ -36,6 +36,10 @@ XY simulate_xy(const SensorParams& p, double theta_rad) noexcept {
   return out;
 }
 
+Error to_error(const CalibError& error) {
+  return {error.status == CalibStatus::kIoError ? ErrorKind::kIo : ErrorKind::kBadData, error.message};
+}
+
 const char* to_string(CalibStatus status) noexcept {
   switch (status) {
     case CalibStatus::kOk: return "ok";

@@ -93,6 +93,8 @@ Result<std::string, CalibError> read_file(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec) && !ec)
     return unexpected(fail(CalibStatus::kNotFound, path.string() + ": no such file"));
+  if (std::filesystem::is_directory(path, ec))
+    return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot read: is a directory"));
   std::ifstream in(path, std::ios::binary);
   if (!in) return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot open: " + std::strerror(errno)));
   std::ostringstream ss;
@@ -298,6 +300,7 @@ Result<LoadedCalibration, CalibError> load_calibration(const std::filesystem::pa
   LoadedCalibration out;
   std::string main_reason;
   bool main_missing = false;
+  bool main_unreadable = false;  // an I/O error, not bad content: the error keeps kIoError
   if (auto text_main = read_file(path)) {
     auto parsed = parse_calibration(*text_main);
     if (parsed) {
@@ -308,6 +311,7 @@ Result<LoadedCalibration, CalibError> load_calibration(const std::filesystem::pa
     main_reason = parsed.error().message;
   } else {
     main_missing = text_main.error().status == CalibStatus::kNotFound;
+    main_unreadable = text_main.error().status == CalibStatus::kIoError;
     main_reason = text_main.error().message;
   }
   const std::filesystem::path bak = backup_path(path);
@@ -315,8 +319,9 @@ Result<LoadedCalibration, CalibError> load_calibration(const std::filesystem::pa
   if (!text_bak) {
     if (main_missing && text_bak.error().status == CalibStatus::kNotFound)
       return unexpected(fail(CalibStatus::kNotFound, path.string() + ": no calibration file and no backup"));
-    return unexpected(fail(CalibStatus::kCorrupt, path.string() + ": " + main_reason + "; backup " + bak.string() +
-                                                       ": " + text_bak.error().message));
+    return unexpected(fail(main_unreadable ? CalibStatus::kIoError : CalibStatus::kCorrupt,
+                           path.string() + ": " + main_reason + "; backup " + bak.string() + ": " +
+                               text_bak.error().message));
   }
   auto parsed = parse_calibration(*text_bak);
   if (!parsed)

@@ -9,8 +9,7 @@ namespace anglegw::cli {
 
 void add_binding_options(CLI::App& command, BindingFlags& flags) {
   command.add_option("--config", flags.config,
-                     "gateway configuration whose [gateway] dbc and [[sensor]] role bindings the bench speaks")
-      ->check(CLI::ExistingFile);
+                     "gateway configuration whose [gateway] dbc and [[sensor]] role bindings the bench speaks");
   command.add_option("--dbc", flags.dbc, "DBC file (default: the configuration's, else the embedded anglegw.dbc)");
 }
 
@@ -19,17 +18,17 @@ SensorRoles resolve_sensor_roles(const BindingFlags& flags, int sensor) {
   gateway_config.sensors.front().number = sensor;
   if (!flags.config.empty()) {
     auto loaded = config::load_config(flags.config, gateway_config);
-    if (!loaded) throw CliError(kExitBadData, loaded.error().message);
+    if (!loaded) throw CliError(loaded.error());
     gateway_config = std::move(loaded.value());
   }
   if (!flags.dbc.empty()) gateway_config.dbc_path = flags.dbc;
   auto binding = config::bind(gateway_config);
-  if (!binding) throw CliError(kExitBadData, binding.error());
+  if (!binding) throw CliError(binding.error());
   SensorRoles out;
   out.binding = std::move(binding.value());
   out.roles = out.binding.roles(sensor);
   if (out.roles == nullptr)
-    throw CliError(kExitUsage, flags.config + ": no enabled [[sensor]] with number = " + std::to_string(sensor));
+    throw CliError(Error::usage(flags.config + ": no enabled [[sensor]] with number = " + std::to_string(sensor)));
   return out;
 }
 

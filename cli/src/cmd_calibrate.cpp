@@ -42,7 +42,7 @@ std::vector<double> parse_edges(const std::string& text) {
       edges.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw CliError(kExitUsage, "--temperature-bins: '" + item + "' is not a temperature (°C)");
+      throw CliError(Error::usage("--temperature-bins: '" + item + "' is not a temperature (°C)"));
     }
   }
   return edges;
@@ -55,7 +55,7 @@ eol::EolLog capture(const std::string& iface, double duration_s, const protocol:
   options.deliver_error_frames = false;
   options.receive_buffer_bytes = 1 << 20;
   auto transport = protocol::Transport::open(options);
-  if (!transport) throw CliError(kExitIoError, iface + ": " + transport.error().message);
+  if (!transport) throw CliError(protocol::to_error(transport.error()));
   eol::EolCollector collector(roles);
   std::vector<protocol::Frame> frames(64);
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
@@ -64,25 +64,25 @@ eol::EolLog capture(const std::string& iface, double duration_s, const protocol:
     if (now >= end) break;
     const auto left_ms = std::chrono::duration_cast<std::chrono::milliseconds>(end - now).count();
     auto got = transport->receive_wait(frames, static_cast<int>(std::min<long long>(left_ms + 1, 100)));
-    if (!got) throw CliError(kExitIoError, iface + ": " + got.error().message);
+    if (!got) throw CliError(protocol::to_error(got.error()));
     for (std::size_t i = 0; i < got.value(); ++i) collector.add(frames[i]);
   }
   return collector.take();
 }
 
-void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
+void calibrate_command(const CalibrateFlags& flags) {
   const auto method = eol::parse_calib_method(flags.method);
-  if (!method) throw CliError(kExitUsage, "--method: must be nllsq, dft, ellipse or minmax");
+  if (!method) throw CliError(Error::usage("--method: must be nllsq, dft, ellipse or minmax"));
   if (flags.log.empty() == flags.iface.empty())
-    throw CliError(kExitUsage, "give either --log FILE or --iface IF --duration S");
+    throw CliError(Error::usage("give either --log FILE or --iface IF --duration S"));
   if (!flags.iface.empty() && !(flags.duration_s > 0.0))
-    throw CliError(kExitUsage, "--iface needs --duration S (seconds to capture)");
+    throw CliError(Error::usage("--iface needs --duration S (seconds to capture)"));
 
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
   eol::EolLog log;
   if (!flags.log.empty()) {
     auto read = eol::read_eol_log(flags.log, *sensor.roles);
-    if (!read) throw CliError(kExitIoError, read.error());
+    if (!read) throw CliError(read.error());
     log = std::move(read.value());
   } else {
     log = capture(flags.iface, flags.duration_s, *sensor.roles);
@@ -108,20 +108,21 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
       if (flags.replace) existing->eol.clear();
       else if (!existing->eol.empty()) options.previous = existing->to_set();
     } else if (loaded.error().status != calib::CalibStatus::kNotFound && !flags.replace) {
-      throw CliError(kExitBadData, store_path.string() + ": " + loaded.error().message +
-                                       " (refusing to overwrite it; --replace starts a new store)");
+      Error refused = calib::to_error(loaded.error());
+      refused.message += " (refusing to overwrite it; --replace starts a new store)";
+      throw CliError(refused);
     }
   }
 
   auto result = eol::calibrate(log, options);
-  if (!result) throw CliError(kExitBadData, "calibrate: " + result.error());
+  if (!result) throw CliError(result.error().with_context("calibrate"));
 
   if (!store_path.empty()) {
     auto merged = eol::merge_calibration(existing, result.value(), flags.sensor, eol::utc_now_iso8601(),
                                              flags.merge_tolerance_c);
-    if (!merged) throw CliError(kExitBadData, store_path.string() + ": " + merged.error());
+    if (!merged) throw CliError(merged.error().with_context(store_path.string()));
     auto saved = calib::save_calibration(store_path, merged.value());
-    if (!saved) throw CliError(kExitIoError, store_path.string() + ": " + saved.error().message);
+    if (!saved) throw CliError(calib::to_error(saved.error()).with_context(store_path.string()));
     if (!flags.json)
       std::printf("store: %s written (%zu temperature set%s)\n", store_path.c_str(), merged->eol.size(),
                   merged->eol.size() == 1 ? "" : "s");
@@ -131,10 +132,9 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
   if (log.malformed_lines > 0)
     std::fprintf(stderr, "anglegw: %s: %llu malformed lines skipped\n", flags.log.c_str(),
                  static_cast<unsigned long long>(log.malformed_lines));
-  exit_code = kExitSuccess;
 }
 
-void register_calibrate(CLI::App& app, int& exit_code) {
+void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
   auto flags = std::make_shared<CalibrateFlags>();
   CLI::App* cmd = app.add_subcommand(
       "calibrate",
@@ -164,7 +164,7 @@ void register_calibrate(CLI::App& app, int& exit_code) {
   cmd->add_option("--merge-tolerance", flags->merge_tolerance_c,
                   "store: replace EOL sets within this many °C of a new one (default 5)");
   cmd->add_flag("--replace", flags->replace, "store: drop every existing EOL set (turn, zero and online state kept)");
-  cmd->callback([flags, &exit_code]() { calibrate_command(*flags, exit_code); });
+  cmd->callback([flags]() { calibrate_command(*flags); });
 }
 
 const CommandRegistration kRegistration{40, &register_calibrate};

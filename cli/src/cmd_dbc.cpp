@@ -39,22 +39,22 @@ Database load_or_throw(const std::string& path, const LoadFlags& flags) {
   auto db = load_file(path, {.strict = flags.strict, .lenient_ids = flags.lenient_ids});
   if (!db) {
     const ParseError& e = db.error();
-    throw CliError(e.line == 0 && e.message.rfind("cannot open", 0) == 0 ? kExitIoError : kExitBadData,
-                   "dbc: " + e.to_string());
+    throw CliError(to_error(e).with_context("dbc"));
   }
   return std::move(db).value();
 }
 
 // ---- check ------------------------------------------------------------------------------
-int run_check(const std::vector<std::string>& files, const LoadFlags& flags, bool json) {
-  int code = kExitSuccess;
+Outcome run_check(const std::vector<std::string>& files, const LoadFlags& flags, bool json) {
+  Outcome outcome;
   for (const auto& file : files) {
     auto db = load_file(file, {.strict = flags.strict, .lenient_ids = flags.lenient_ids});
     if (!db) {
       const ParseError& e = db.error();
       std::fprintf(stderr, "anglegw: dbc check: %s\n", e.to_string().c_str());
-      const int c = e.line == 0 && e.message.rfind("cannot open", 0) == 0 ? kExitIoError : kExitBadData;
-      if (code == kExitSuccess || c == kExitBadData) code = c;
+      // Bad data outweighs an unreadable file: the worst finding is the exit code.
+      const ErrorKind kind = to_error(e).kind;
+      if (!outcome || kind == ErrorKind::kBadData) outcome = kind;
       if (json)
         std::printf("%s\n", nlohmann::json{{"file", file}, {"ok", false}, {"error", to_utf8(e.to_string())}}.dump().c_str());
       continue;
@@ -70,7 +70,7 @@ int run_check(const std::vector<std::string>& files, const LoadFlags& flags, boo
                 db->warnings.size());
     for (const auto& d : db->warnings) std::printf("  warning: %s\n", d.to_string().c_str());
   }
-  return code;
+  return outcome;
 }
 
 // ---- decode -----------------------------------------------------------------------------
@@ -88,7 +88,7 @@ std::string to_hex(std::span<const std::uint8_t> data) {
   return s;
 }
 
-int run_decode(const std::string& dbc_file, const std::string& log_file, const LoadFlags& flags, bool unknown) {
+Outcome run_decode(const std::string& dbc_file, const std::string& log_file, const LoadFlags& flags, bool unknown) {
   const Database db = load_or_throw(dbc_file, flags);
   const Codec codec(db);
   protocol::CandumpReader reader = [&] {
@@ -98,7 +98,7 @@ int run_decode(const std::string& dbc_file, const std::string& log_file, const L
       return protocol::CandumpReader::from_string(ss.str(), "<stdin>", protocol::ReadMode::kSkipAndCount);
     }
     auto r = protocol::CandumpReader::open(log_file, protocol::ReadMode::kSkipAndCount);
-    if (!r) throw CliError(kExitIoError, "dbc decode: " + r.error().message);
+    if (!r) throw CliError(protocol::to_error(r.error()).with_context("dbc decode"));
     return std::move(r).value();
   }();
   std::vector<DecodedSignal> out;
@@ -106,7 +106,7 @@ int run_decode(const std::string& dbc_file, const std::string& log_file, const L
   std::string line;
   while (true) {
     auto more = reader.next(record);
-    if (!more) throw CliError(more.error().io ? kExitIoError : kExitBadData, "dbc decode: " + more.error().message);
+    if (!more) throw CliError(protocol::to_error(more.error()).with_context("dbc decode"));
     if (!more.value()) break;
     const protocol::Frame& f = record.frame;
     if (f.is_error() || f.is_rtr()) continue;
@@ -159,9 +159,9 @@ int run_decode(const std::string& dbc_file, const std::string& log_file, const L
   if (reader.malformed_lines() > 0) {
     for (const auto& e : reader.first_errors()) std::fprintf(stderr, "anglegw: dbc decode: %s\n", e.c_str());
     std::fprintf(stderr, "anglegw: dbc decode: %zu malformed lines skipped\n", reader.malformed_lines());
-    return kExitBadData;
+    return ErrorKind::kBadData;
   }
-  return kExitSuccess;
+  return {};
 }
 
 // ---- encode -----------------------------------------------------------------------------
@@ -202,7 +202,7 @@ struct EncodeFlags {
   bool no_physical_range = false;
 };
 
-int run_encode(const std::string& dbc_file, const std::string& message, const std::vector<std::string>& assignments,
+Outcome run_encode(const std::string& dbc_file, const std::string& message, const std::vector<std::string>& assignments,
                const LoadFlags& flags, const EncodeFlags& eflags) {
   const Database db = load_or_throw(dbc_file, flags);
   const Codec codec(db);
@@ -216,16 +216,16 @@ int run_encode(const std::string& dbc_file, const std::string& message, const st
       if (!mc) mc = codec.find(id, true);
     }
   }
-  if (!mc) throw CliError(kExitUsage, "dbc encode: no message " + message + " in " + dbc_file);
+  if (!mc) throw CliError(Error::usage("dbc encode: no message " + message + " in " + dbc_file));
   const Message& m = mc->message();
   std::vector<EncodeValue> values(mc->signal_count());
   for (const auto& a : assignments) {
     const auto eq = a.find('=');
-    if (eq == std::string::npos || eq == 0) throw CliError(kExitUsage, "dbc encode: expected SIGNAL=VALUE, got '" + a + "'");
+    if (eq == std::string::npos || eq == 0) throw CliError(Error::usage("dbc encode: expected SIGNAL=VALUE, got '" + a + "'"));
     const std::string name = a.substr(0, eq);
     const std::string text = a.substr(eq + 1);
     const std::int32_t idx = m.find_signal(name);
-    if (idx < 0) throw CliError(kExitUsage, "dbc encode: message " + m.name + " has no signal " + name);
+    if (idx < 0) throw CliError(Error::usage("dbc encode: message " + m.name + " has no signal " + name));
     const Signal& s = m.signals[static_cast<std::size_t>(idx)];
     Value v;
     if (parse_number(text, v)) {
@@ -233,13 +233,13 @@ int run_encode(const std::string& dbc_file, const std::string& message, const st
     } else if (auto c = s.choice_value(text)) {
       values[static_cast<std::size_t>(idx)] = EncodeValue::raw(Value::from_int(*c));
     } else {
-      throw CliError(kExitBadData, "dbc encode: '" + text + "' is neither a number nor a choice of " + name);
+      throw CliError(Error::bad_data("dbc encode: '" + text + "' is neither a number nor a choice of " + name));
     }
   }
   EncodeOptions options;
   if (eflags.range == "clamp") options.range = RangePolicy::kClamp;
   else if (eflags.range == "wrap") options.range = RangePolicy::kWrap;
-  else if (eflags.range != "error") throw CliError(kExitUsage, "dbc encode: --range must be error, clamp or wrap");
+  else if (eflags.range != "error") throw CliError(Error::usage("dbc encode: --range must be error, clamp or wrap"));
   options.missing = eflags.fill ? MissingPolicy::kStartValue : MissingPolicy::kError;
   options.check_physical_range = !eflags.no_physical_range;
   protocol::Frame frame;
@@ -247,26 +247,26 @@ int run_encode(const std::string& dbc_file, const std::string& message, const st
   frame.extended = m.extended;
   frame.length = static_cast<std::uint8_t>(m.is_fd ? protocol::fd_length_for(m.length) : std::min<std::uint32_t>(m.length, 8));
   if (m.is_fd) frame.flags = static_cast<std::uint8_t>(protocol::kFlagFd | (m.brs ? protocol::kFlagBrs : 0));
-  if (!m.is_fd && m.length > 8) throw CliError(kExitBadData, "dbc encode: classic message " + m.name + " longer than 8 bytes");
+  if (!m.is_fd && m.length > 8) throw CliError(Error::bad_data("dbc encode: classic message " + m.name + " longer than 8 bytes"));
   const EncodeResult r = mc->encode(values, std::span<std::uint8_t>(frame.data.data(), std::max<std::size_t>(m.length, frame.length)), options);
   if (!r.ok()) {
     const std::string sig = r.signal >= 0 ? m.signals[static_cast<std::size_t>(r.signal)].name : std::string("-");
-    throw CliError(kExitBadData, fmt::format("dbc encode: {}: {}", sig, to_string(r.status)));
+    throw CliError(Error::bad_data(fmt::format("dbc encode: {}: {}", sig, to_string(r.status))));
   }
   std::array<char, protocol::kMaxCandumpLineLength + 1> buf{};
   const std::size_t n = protocol::format_candump_frame(frame, buf);
   std::printf("%.*s\n", static_cast<int>(n), buf.data());
-  return kExitSuccess;
+  return {};
 }
 
 // ---- doc --------------------------------------------------------------------------------
-int run_doc(const std::string& dbc_file, const LoadFlags& flags) {
+Outcome run_doc(const std::string& dbc_file, const LoadFlags& flags) {
   const Database db = load_or_throw(dbc_file, flags);
   std::fputs(markdown_doc(db, std::filesystem::path(dbc_file).filename().string()).c_str(), stdout);
-  return kExitSuccess;
+  return {};
 }
 
-void register_dbc(CLI::App& app, int& exit_code) {
+void register_dbc(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand("dbc", "Check, dump, decode with, encode with and document DBC files");
   cmd->require_subcommand(1);
 
@@ -277,17 +277,16 @@ void register_dbc(CLI::App& app, int& exit_code) {
   check->add_option("FILE", *check_files, "DBC files")->required();
   add_load_flags(check, check_flags);
   check->add_flag("--json", *check_json, "One JSON object per file");
-  check->callback([=, &exit_code] { exit_code = run_check(*check_files, *check_flags, *check_json); });
+  check->callback([=, &outcome] { outcome = run_check(*check_files, *check_flags, *check_json); });
 
   auto dump_flags = std::make_shared<LoadFlags>();
   auto dump_file = std::make_shared<std::string>();
   CLI::App* dump = cmd->add_subcommand("dump", "Print the DBC model as JSON");
   dump->add_option("FILE", *dump_file, "DBC file")->required();
   add_load_flags(dump, dump_flags);
-  dump->callback([=, &exit_code] {
+  dump->callback([=, &outcome] {
     const Database db = load_or_throw(*dump_file, *dump_flags);
     std::printf("%s\n", dump_json(db).c_str());
-    exit_code = kExitSuccess;
   });
 
   auto dec_flags = std::make_shared<LoadFlags>();
@@ -299,7 +298,7 @@ void register_dbc(CLI::App& app, int& exit_code) {
   decode->add_option("LOG", *dec_log, "candump -l log (default: stdin)");
   decode->add_flag("--unknown", *dec_unknown, "Report frames with unknown ids instead of skipping them");
   add_load_flags(decode, dec_flags);
-  decode->callback([=, &exit_code] { exit_code = run_decode(*dec_file, *dec_log, *dec_flags, *dec_unknown); });
+  decode->callback([=, &outcome] { outcome = run_decode(*dec_file, *dec_log, *dec_flags, *dec_unknown); });
 
   auto enc_flags = std::make_shared<LoadFlags>();
   auto enc_eflags = std::make_shared<EncodeFlags>();
@@ -314,14 +313,14 @@ void register_dbc(CLI::App& app, int& exit_code) {
   encode->add_flag("--fill", enc_eflags->fill, "Signals not given take GenSigStartValue (else 0) instead of an error");
   encode->add_flag("--no-physical-range", enc_eflags->no_physical_range, "Check only the raw range, not [min|max]");
   add_load_flags(encode, enc_flags);
-  encode->callback([=, &exit_code] { exit_code = run_encode(*enc_file, *enc_message, *enc_values, *enc_flags, *enc_eflags); });
+  encode->callback([=, &outcome] { outcome = run_encode(*enc_file, *enc_message, *enc_values, *enc_flags, *enc_eflags); });
 
   auto doc_flags = std::make_shared<LoadFlags>();
   auto doc_file = std::make_shared<std::string>();
   CLI::App* doc = cmd->add_subcommand("doc", "Print the database as Markdown (a table per message)");
   doc->add_option("FILE", *doc_file, "DBC file")->required();
   add_load_flags(doc, doc_flags);
-  doc->callback([=, &exit_code] { exit_code = run_doc(*doc_file, *doc_flags); });
+  doc->callback([=, &outcome] { outcome = run_doc(*doc_file, *doc_flags); });
 }
 
 const CommandRegistration registration(20, &register_dbc);

@@ -44,15 +44,11 @@ void print_json(const protocol::Frame& frame, std::string_view iface) {
       frame.is_error() ? "true" : "false", static_cast<unsigned>(frame.length), hex.data());
 }
 
-int run_monitor(const MonitorOptions& options) {
+Outcome run_monitor(const MonitorOptions& options) {
   protocol::TransportOptions transport_options;
   transport_options.interface = options.iface;
   auto opened = protocol::Transport::open(transport_options);
-  if (!opened) {
-    const auto code = opened.error().code;
-    throw CliError(code == protocol::TransportErrorCode::kBadOptions ? kExitUsage : kExitIoError,
-                   "monitor: " + opened.error().message);
-  }
+  if (!opened) throw CliError(protocol::to_error(opened.error()).with_context("monitor"));
   protocol::Transport transport = std::move(opened).value();
   transport.set_event_handler([](const protocol::TransportEvent& event) {
     std::array<char, 160> line{};
@@ -67,7 +63,7 @@ int run_monitor(const MonitorOptions& options) {
   sigaddset(&signals, SIGTERM);
   sigprocmask(SIG_BLOCK, &signals, nullptr);
   const int signal_fd = signalfd(-1, &signals, SFD_CLOEXEC | SFD_NONBLOCK);
-  if (signal_fd < 0) throw CliError(kExitIoError, std::string("monitor: signalfd: ") + std::strerror(errno));
+  if (signal_fd < 0) throw CliError(Error::io(std::string("monitor: signalfd: ") + std::strerror(errno)));
 
   std::array<protocol::Frame, 64> frames{};
   std::array<char, protocol::kMaxCandumpLineLength + 1> line{};
@@ -78,7 +74,7 @@ int run_monitor(const MonitorOptions& options) {
     if (::poll(fds.data(), fds.size(), -1) < 0) {
       if (errno == EINTR) continue;
       ::close(signal_fd);
-      throw CliError(kExitIoError, std::string("monitor: poll: ") + std::strerror(errno));
+      throw CliError(Error::io(std::string("monitor: poll: ") + std::strerror(errno)));
     }
     if ((fds[1].revents & POLLIN) != 0) break;
     if ((fds[0].revents & POLLIN) == 0) continue;
@@ -86,7 +82,7 @@ int run_monitor(const MonitorOptions& options) {
       auto received = transport.receive_batch(frames);
       if (!received) {
         ::close(signal_fd);
-        throw CliError(kExitIoError, "monitor: " + received.error().message);
+        throw CliError(protocol::to_error(received.error()).with_context("monitor"));
       }
       if (*received == 0) break;
       for (std::size_t i = 0; i < *received && (options.count == 0 || printed < options.count); ++i) {
@@ -108,18 +104,18 @@ int run_monitor(const MonitorOptions& options) {
   std::fprintf(stderr, "anglegw monitor: %s: %llu frames received, %llu dropped by the kernel, %llu error frames\n",
                options.iface.c_str(), static_cast<unsigned long long>(c.received),
                static_cast<unsigned long long>(c.kernel_dropped), static_cast<unsigned long long>(c.error_frames));
-  if (std::fflush(stdout) != 0) throw CliError(kExitIoError, "monitor: stdout: write failed");
-  return kExitSuccess;
+  if (std::fflush(stdout) != 0) throw CliError(Error::io("monitor: stdout: write failed"));
+  return {};
 }
 
-void register_monitor(CLI::App& app, int& exit_code) {
+void register_monitor(CLI::App& app, Outcome& outcome) {
   auto options = std::make_shared<MonitorOptions>();
   CLI::App* command = app.add_subcommand(
       "monitor", "Print frames received on a CAN interface (candump -L format, or --json lines)");
   command->add_option("--iface", options->iface, "CAN interface, e.g. vcan0")->required();
   command->add_option("--count", options->count, "Stop after N frames (default: until SIGINT/SIGTERM)");
   command->add_flag("--json", options->json, "One JSON object per frame");
-  command->callback([options, &exit_code] { exit_code = run_monitor(*options); });
+  command->callback([options, &outcome] { outcome = run_monitor(*options); });
 }
 
 const CommandRegistration kRegistration{90, register_monitor};

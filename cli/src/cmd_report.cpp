@@ -25,19 +25,19 @@ void write_file(const std::filesystem::path& path, const std::string& text) {
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw CliError(kExitIoError, path.string() + ": cannot write");
+    if (!out) throw CliError(Error::io(path.string() + ": cannot write"));
     out << text;
-    if (!out.flush()) throw CliError(kExitIoError, path.string() + ": write failed");
+    if (!out.flush()) throw CliError(Error::io(path.string() + ": write failed"));
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec) throw CliError(kExitIoError, path.string() + ": " + ec.message());
+  if (ec) throw CliError(Error::io(path.string() + ": " + ec.message()));
 }
 
-void report_command(const ReportFlags& flags, int& exit_code) {
+void report_command(const ReportFlags& flags) {
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
   auto log = eol::read_eol_log(flags.log, *sensor.roles);
-  if (!log) throw CliError(kExitIoError, log.error());
+  if (!log) throw CliError(log.error());
 
   eol::ReportInput input;
   input.log_name = flags.log;
@@ -45,27 +45,26 @@ void report_command(const ReportFlags& flags, int& exit_code) {
   if (!flags.calib.empty()) {
     const auto path = calib::store_path_for(flags.calib, flags.sensor);
     auto loaded = calib::load_calibration(path);
-    if (!loaded) throw CliError(kExitBadData, path.string() + ": " + loaded.error().message);
+    if (!loaded) throw CliError(calib::to_error(loaded.error()));
     input.store = loaded->calibration;
     input.store_name = path.string();
   }
   auto report = eol::make_report(log.value(), input);
-  if (!report) throw CliError(kExitBadData, "report: " + report.error());
+  if (!report) throw CliError(report.error().with_context("report"));
   write_file(flags.output, report->html);
   if (!flags.svg_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(flags.svg_dir, ec);
-    if (ec) throw CliError(kExitIoError, flags.svg_dir + ": " + ec.message());
+    if (ec) throw CliError(Error::io(flags.svg_dir + ": " + ec.message()));
     for (const auto& fig : report->figures)
       write_file(std::filesystem::path(flags.svg_dir) / (fig.name + ".svg"), "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + fig.svg);
   }
   for (const auto& w : report->warnings) std::fprintf(stderr, "anglegw: report: %s\n", w.c_str());
   std::printf("report: %s written (%zu plots)%s\n", flags.output.c_str(), report->figures.size(),
               flags.svg_dir.empty() ? "" : (", SVG files in " + flags.svg_dir).c_str());
-  exit_code = kExitSuccess;
 }
 
-void register_report(CLI::App& app, int& exit_code) {
+void register_report(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
   auto flags = std::make_shared<ReportFlags>();
   CLI::App* cmd = app.add_subcommand(
       "report",
@@ -79,7 +78,7 @@ void register_report(CLI::App& app, int& exit_code) {
   cmd->add_option("--output", flags->output, "HTML file to write")->required();
   cmd->add_option("--svg", flags->svg_dir, "also write each plot as its own SVG file into this directory");
   add_pairing_options(*cmd, flags->pairing);
-  cmd->callback([flags, &exit_code]() { report_command(*flags, exit_code); });
+  cmd->callback([flags]() { report_command(*flags); });
 }
 
 const CommandRegistration kRegistration{50, &register_report};

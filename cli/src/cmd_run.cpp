@@ -32,11 +32,11 @@ struct RunFlags {
 };
 
 // Embedded defaults, then the file, then the flags (two passes, so SIGHUP re-applies the flags).
-Result<config::GatewayConfig, std::string> resolve_config(const RunFlags& flags) {
+Result<config::GatewayConfig, Error> resolve_config(const RunFlags& flags) {
   config::GatewayConfig config;
   if (!flags.config_path.empty()) {
     auto loaded = config::load_config(flags.config_path, config);
-    if (!loaded) return unexpected(loaded.error().message);
+    if (!loaded) return unexpected(loaded.error());
     config = loaded.value();
   }
   if (flags.dbc) config.dbc_path = *flags.dbc;
@@ -75,9 +75,9 @@ void setup_logging(const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
-void run_command(const RunFlags& flags, int& exit_code) {
+void run_command(const RunFlags& flags, Outcome& outcome) {
   auto config = resolve_config(flags);
-  if (!config) throw CliError(kExitBadData, config.error());
+  if (!config) throw CliError(config.error());
   const bool replay = !flags.replay.empty();
   if (spdlog::get("anglegw") == nullptr) setup_logging(config->log_level);
   if (!replay) {
@@ -96,7 +96,7 @@ void run_command(const RunFlags& flags, int& exit_code) {
   };
   // Replays never write the store unless asked (a bench's store must not change by analysis).
   auto gw = gateway::Gateway::create(config.value(), log, !flags.no_persist && !replay);
-  if (!gw) throw CliError(kExitBadData, gw.error());
+  if (!gw) throw CliError(gw.error());
 
   if (replay) {
     gateway::ReplayOptions options;
@@ -105,12 +105,12 @@ void run_command(const RunFlags& flags, int& exit_code) {
     options.iface_out = config->iface_out;
     options.merge = flags.merge;
     auto summary = gateway::run_replay(*gw.value(), options);
-    if (!summary) throw CliError(kExitIoError, summary.error());
+    if (!summary) throw CliError(summary.error());
     spdlog::info("replay: {} input records, {} output frames, {} malformed lines skipped", summary->input_records,
                  summary->output_frames, summary->malformed_lines);
     for (const auto& error : summary->first_errors) spdlog::warn("{}", error);
     if (flags.stats_s > 0) std::printf("%s\n", gw.value()->stats_json(0).c_str());
-    exit_code = summary->malformed_lines > 0 ? kExitBadData : kExitSuccess;
+    if (summary->malformed_lines > 0) outcome = ErrorKind::kBadData;
     return;
   }
   gateway::LiveOptions options;
@@ -118,21 +118,19 @@ void run_command(const RunFlags& flags, int& exit_code) {
   options.duration_s = flags.duration_s;
   options.reload_config = [flags]() { return resolve_config(flags); };
   auto summary = gateway::run_live(*gw.value(), options);
-  if (!summary) throw CliError(kExitIoError, summary.error());
+  if (!summary) throw CliError(summary.error());
   spdlog::info("stopped: {} frames received, {} sent, {} dropped", summary->received, summary->sent,
                summary->dropped);
-  exit_code = kExitSuccess;
 }
 
-void register_run(CLI::App& app, int& exit_code) {
+void register_run(CLI::App& app, Outcome& outcome) {
   auto flags = std::make_shared<RunFlags>();
   CLI::App* run = app.add_subcommand(
       "run",
       "Run the gateway: sensor frames in, calibrated ANGLE_OUT frames out. With no arguments: the embedded "
       "anglegw.dbc, vcan0 in and out, sensor 1, store ./anglegw-calib.json. With --replay: the same pipeline "
       "over a candump log, as fast as it can.");
-  run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)")
-      ->check(CLI::ExistingFile);
+  run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)");
   run->add_option("--dbc", flags->dbc, "DBC file (default: the embedded anglegw.dbc)");
   run->add_option("--iface-in", flags->iface_in, "interface the sensor frames arrive on (default vcan0)");
   run->add_option("--iface-out", flags->iface_out, "interface the gateway sends on (default vcan0)");
@@ -151,7 +149,7 @@ void register_run(CLI::App& app, int& exit_code) {
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
   run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
-  run->callback([flags, &exit_code]() { run_command(*flags, exit_code); });
+  run->callback([flags, &outcome]() { run_command(*flags, outcome); });
 }
 
 const CommandRegistration kRegistration{10, &register_run};

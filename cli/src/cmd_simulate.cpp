@@ -99,12 +99,11 @@ SimulatorConfig build_config(const SimulateOptions& o, const Flags& f) {
   if (!o.config_file.empty()) {
     auto loaded = sim::load_simulator_config(o.config_file);
     if (!loaded) {
-      const bool io = loaded.error().find("cannot open") != std::string::npos;
-      throw CliError(io ? kExitIoError : kExitBadData, loaded.error());
+      throw CliError(loaded.error());
     }
     c = std::move(loaded).value();
   }
-  auto usage = [](const std::string& why) { return CliError(kExitUsage, "simulate: " + why); };
+  auto usage = [](const std::string& why) { return CliError(Error::usage("simulate: " + why)); };
   if (given(f.dbc)) c.dbc_path = o.dbc;
   if (given(f.seed)) c.seed = o.seed;
   if (given(f.rate)) c.rate_hz = o.rate_hz;
@@ -149,7 +148,7 @@ SimulatorConfig build_config(const SimulateOptions& o, const Flags& f) {
   }
   for (const std::string& text : o.faults) {
     auto spec = sim::parse_fault_spec(text);
-    if (!spec) throw usage(spec.error());
+    if (!spec) throw CliError(spec.error().with_context("simulate"));
     c.faults.push_back(*spec);
   }
   return c;
@@ -168,19 +167,19 @@ class Sinks {
   void open() {
     if (!options_.output.empty()) {
       if (options_.log_iface.empty() || options_.log_iface.size() > protocol::kMaxInterfaceNameLength)
-        throw CliError(kExitUsage, "simulate: --log-iface must be 1 to 15 characters");
+        throw CliError(Error::usage("simulate: --log-iface must be 1 to 15 characters"));
       if (options_.output == "-") {
         log_.emplace(protocol::CandumpWriter::to_stream(stdout, "<stdout>"));
       } else {
         auto w = protocol::CandumpWriter::open(options_.output);
-        if (!w) throw CliError(kExitIoError, w.error().message);
+        if (!w) throw CliError(protocol::to_error(w.error()));
         log_.emplace(std::move(w).value());
       }
     }
     if (!options_.truth.empty()) {
       truth_ = std::fopen(options_.truth.c_str(), "w");
       if (truth_ == nullptr)
-        throw CliError(kExitIoError, fmt::format("{}: {}", options_.truth, std::strerror(errno)));
+        throw CliError(Error::io(fmt::format("{}: {}", options_.truth, std::strerror(errno))));
       const std::string_view header = sim::truth_csv_header();
       std::fwrite(header.data(), 1, header.size(), truth_);
     }
@@ -188,25 +187,25 @@ class Sinks {
 
   void record(const SimFrame& f) {
     if (log_) {
-      if (auto r = log_->write(f.frame, options_.log_iface); !r) throw CliError(kExitIoError, r.error().message);
+      if (auto r = log_->write(f.frame, options_.log_iface); !r) throw CliError(protocol::to_error(r.error()));
     }
     if (truth_ != nullptr && f.kind == sim::SimFrameKind::kSensor) {
       std::array<char, 256> row{};
       const std::size_t n = sim::format_truth_row(f, row);
       if (std::fwrite(row.data(), 1, n, truth_) != n)
-        throw CliError(kExitIoError, fmt::format("{}: write failed", options_.truth));
+        throw CliError(Error::io(fmt::format("{}: write failed", options_.truth)));
     }
   }
 
   void close() {
     if (log_) {
-      if (auto r = log_->close(); !r) throw CliError(kExitIoError, r.error().message);
+      if (auto r = log_->close(); !r) throw CliError(protocol::to_error(r.error()));
     }
     if (truth_ != nullptr) {
       const bool failed = std::ferror(truth_) != 0;
       const bool close_failed = std::fclose(truth_) != 0;
       truth_ = nullptr;
-      if (failed || close_failed) throw CliError(kExitIoError, fmt::format("{}: write failed", options_.truth));
+      if (failed || close_failed) throw CliError(Error::io(fmt::format("{}: write failed", options_.truth)));
     }
   }
 
@@ -221,30 +220,30 @@ class Sinks {
 config::Binding make_binding(const SimulateOptions& o, const SimulatorConfig& c) {
   if (o.gateway_config.empty()) {
     auto db = sim::load_simulator_dbc(c.dbc_path);
-    if (!db) throw CliError(kExitBadData, db.error());
+    if (!db) throw CliError(db.error());
     auto binding = config::bind_default(dbc::adopt_dbc(std::move(db).value(), c.dbc_path.empty() ? "dbc" : c.dbc_path),
                                         c.sensor);
-    if (!binding) throw CliError(kExitBadData, "simulate: " + binding.error());
+    if (!binding) throw CliError(binding.error().with_context("simulate"));
     return std::move(binding).value();
   }
   config::GatewayConfig gateway_config;
   gateway_config.sensors.front().number = c.sensor;
   auto loaded = config::load_config(o.gateway_config, gateway_config);
-  if (!loaded) throw CliError(kExitBadData, loaded.error().message);
+  if (!loaded) throw CliError(loaded.error());
   if (!c.dbc_path.empty()) loaded->dbc_path = c.dbc_path;
   auto binding = config::bind(loaded.value());
-  if (!binding) throw CliError(kExitBadData, "simulate: " + binding.error());
+  if (!binding) throw CliError(binding.error().with_context("simulate"));
   return std::move(binding).value();
 }
 
 void run_simulate(const SimulateOptions& o, const Flags& f) {
   if (o.iface.empty() && o.output.empty())
-    throw CliError(kExitUsage, "simulate: give --iface IF (real time) and/or --output FILE (candump log)");
+    throw CliError(Error::usage("simulate: give --iface IF (real time) and/or --output FILE (candump log)"));
   SimulatorConfig config = build_config(o, f);
   if (!o.iface.empty() && !given(f.epoch)) config.epoch_ns = sim::realtime_now_ns() / 1000 * 1000;
-  if (auto valid = sim::validate(config); !valid) throw CliError(kExitUsage, "simulate: " + valid.error());
+  if (auto valid = sim::validate(config); !valid) throw CliError(valid.error().with_context("simulate"));
   auto created = Simulator::create(config, make_binding(o, config));
-  if (!created) throw CliError(kExitUsage, "simulate: " + created.error());
+  if (!created) throw CliError(created.error().with_context("simulate"));
   Simulator simulator = std::move(created).value();
 
   Sinks sinks(o);
@@ -255,7 +254,7 @@ void run_simulate(const SimulateOptions& o, const Flags& f) {
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
     auto sent = sim::send_in_real_time(simulator, o.iface, [&](const SimFrame& frame) { sinks.record(frame); }, g_stop);
-    if (!sent) throw CliError(kExitIoError, "simulate: " + sent.error());
+    if (!sent) throw CliError(sent.error().with_context("simulate"));
     live = sent.value();
   } else {
     SimFrame frame;
@@ -292,7 +291,7 @@ void run_simulate(const SimulateOptions& o, const Flags& f) {
   }
 }
 
-void register_simulate(CLI::App& app, int& exit_code) {
+void register_simulate(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
   auto options = std::make_shared<SimulateOptions>();
   auto flags = std::make_shared<Flags>();
   CLI::App* cmd = app.add_subcommand(
@@ -302,11 +301,9 @@ void register_simulate(CLI::App& app, int& exit_code) {
       "Settings come from --config FILE (TOML, see sim/configs/simulate-*.toml), then the flags.");
   SimulateOptions& o = *options;
   Flags& f = *flags;
-  cmd->add_option("--config", o.config_file, "the simulator's model file (TOML, sim/configs/simulate-*.toml)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option("--config", o.config_file, "the simulator's model file (TOML, sim/configs/simulate-*.toml)");
   cmd->add_option("--gateway-config", o.gateway_config,
-                  "gateway configuration: write the layout its [gateway] dbc and [[sensor]] bindings read")
-      ->check(CLI::ExistingFile);
+                  "gateway configuration: write the layout its [gateway] dbc and [[sensor]] bindings read");
   f.dbc = cmd->add_option("--dbc", o.dbc, "DBC file (default: the gateway configuration's, else the embedded anglegw.dbc)");
   f.seed = cmd->add_option("--seed", o.seed, "random seed (default 1)");
   f.rate = cmd->add_option("--rate", o.rate_hz, "SENSOR_RAW rate in Hz (default 1000)");
@@ -342,10 +339,7 @@ void register_simulate(CLI::App& app, int& exit_code) {
   cmd->add_option("--fault", o.faults,
                   "inject a fault: KIND@AT[:COUNT][/EVERY[*N]], KIND one of bad_crc, counter_gap, repeated, dropped,\n"
                   "stuck, saturated, magnet_loss (repeatable)");
-  cmd->callback([options, flags, &exit_code]() {
-    run_simulate(*options, *flags);
-    exit_code = kExitSuccess;
-  });
+  cmd->callback([options, flags]() { run_simulate(*options, *flags); });
 }
 
 const CommandRegistration registration(30, &register_simulate);

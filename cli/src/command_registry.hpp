@@ -1,35 +1,37 @@
 #pragma once
 // Each subcommand lives in its own file and registers itself here, so adding a command
-// touches no shared file. main.cpp builds the CLI11 app from the registry.
+// touches no shared file. main.cpp builds the CLI11 app from the registry and is the one place
+// that turns an error's kind into the exit code (anglegw::exit_code, common/error.hpp).
 
 #include <CLI/CLI.hpp>
 
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "anglegw/common/error.hpp"
 
 namespace anglegw::cli {
 
-// Exit codes, documented in `anglegw --help`.
-enum ExitCode : int {
-  kExitSuccess = 0,
-  kExitBadData = 1,   // a malformed file or frame
-  kExitUsage = 2,     // bad command line
-  kExitIoError = 3,   // I/O or system error
-};
-
-// Thrown by a command at the edge; main prints "anglegw: <what>: <why>" and exits with `code`.
+// Thrown by a command at the edge; main prints "anglegw: <message>" and exits with the code of
+// the error's kind.
 class CliError : public std::runtime_error {
  public:
-  CliError(ExitCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
-  [[nodiscard]] ExitCode code() const { return code_; }
+  explicit CliError(Error error) : std::runtime_error(error.message), error_(std::move(error)) {}
+  [[nodiscard]] const Error& error() const noexcept { return error_; }
 
  private:
-  ExitCode code_;
+  Error error_;
 };
 
-// A command adds its subcommand to `app`; its callback returns through `exit_code`.
-using RegisterFunction = void (*)(CLI::App& app, int& exit_code);
+// What a command's callback reports when it returns: nothing for success, else the kind of the
+// trouble it counted and survived (malformed lines skipped while the rest was processed).
+using Outcome = std::optional<ErrorKind>;
+
+// A command adds its subcommand to `app`; its callback reports through `outcome`.
+using RegisterFunction = void (*)(CLI::App& app, Outcome& outcome);
 
 struct CommandEntry {
   int order;  // position in --help

@@ -1,4 +1,6 @@
-// anglegw: the one CLI. Subcommands register themselves (command_registry.hpp).
+// anglegw: the one CLI. Subcommands register themselves (command_registry.hpp); this file maps
+// what they report, and every error they throw, to the exit code of its kind: the only place
+// that knows the numbers (README, "Exit codes").
 
 #include <algorithm>
 #include <cstdio>
@@ -14,10 +16,19 @@ std::vector<CommandEntry>& command_registry() {
   return registry;
 }
 
+namespace {
+
+int fail(ErrorKind kind, const char* message) {
+  std::fprintf(stderr, "anglegw: %s\n", message);
+  return exit_code(kind);
+}
+
+}  // namespace
 }  // namespace anglegw::cli
 
 int main(int argc, char** argv) {
   using namespace anglegw::cli;
+  using anglegw::ErrorKind;
   CLI::App app{"anglegw " ANGLEGW_VERSION
                " - CAN-bus gateway for Hall-effect angle sensors: raw x/y frames in over SocketCAN,\n"
                "calibrated angle frames out, defined by a DBC file.",
@@ -26,26 +37,27 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "Exit codes: 0 success, 1 bad data (a malformed file or frame), 2 usage error, 3 I/O or system "
-      "error.\nAngles in files, frames and on the command line are in degrees.\n"
+      "error (README: per command).\nAngles in files, frames and on the command line are in degrees.\n"
       "Run 'anglegw COMMAND --help' for a command's options.");
 
-  int exit_code = kExitSuccess;
+  Outcome outcome;
   auto& registry = command_registry();
   std::stable_sort(registry.begin(), registry.end(),
                    [](const CommandEntry& a, const CommandEntry& b) { return a.order < b.order; });
-  for (const CommandEntry& entry : registry) entry.register_function(app, exit_code);
+  for (const CommandEntry& entry : registry) entry.register_function(app, outcome);
 
   try {
     app.parse(argc, argv);
+  } catch (const CLI::Success& done) {  // --help, --version
+    return app.exit(done);
   } catch (const CLI::ParseError& error) {
-    const int code = app.exit(error);
-    return code == 0 ? kExitSuccess : kExitUsage;
+    std::fprintf(stderr, "anglegw: %s\nRun 'anglegw --help' or 'anglegw COMMAND --help' for the options.\n",
+                 error.what());
+    return anglegw::exit_code(ErrorKind::kUsage);
   } catch (const CliError& error) {
-    std::fprintf(stderr, "anglegw: %s\n", error.what());
-    return error.code();
+    return fail(error.error().kind, error.what());
   } catch (const std::exception& error) {
-    std::fprintf(stderr, "anglegw: %s\n", error.what());
-    return kExitIoError;
+    return fail(ErrorKind::kIo, error.what());
   }
-  return exit_code;
+  return outcome ? anglegw::exit_code(*outcome) : anglegw::kExitSuccess;
 }

@@ -14,7 +14,7 @@ std::vector<protocol::DbcSource> sources_of(const std::vector<std::unique_ptr<db
 }
 
 // DBCs named by the roles (OEM output messages) load beside the main one, once each.
-Result<void, std::string> load_referenced(const protocol::RoleMap& map, bool strict, Binding& binding) {
+Result<void, Error> load_referenced(const protocol::RoleMap& map, bool strict, Binding& binding) {
   for (const std::string& name : protocol::referenced_dbcs(map)) {
     const bool loaded = std::any_of(binding.dbcs.begin(), binding.dbcs.end(),
                                     [&](const auto& dbc) { return dbc->name == name; });
@@ -26,26 +26,26 @@ Result<void, std::string> load_referenced(const protocol::RoleMap& map, bool str
   return {};
 }
 
-Result<void, std::string> bind_sensor(const SensorConfig& sensor, const protocol::RoleMap& map, Binding& binding) {
+Result<void, Error> bind_sensor(const SensorConfig& sensor, const protocol::RoleMap& map, Binding& binding) {
   const auto sources = sources_of(binding.dbcs);
   auto resolved = protocol::ResolvedRoles::resolve(map, sources);
-  if (!resolved) return unexpected(fmt::format("sensor {}: {}", sensor.number, resolved.error()));
+  if (!resolved) return unexpected(resolved.error().with_context(fmt::format("sensor {}", sensor.number)));
   binding.sensors.push_back({sensor.number, std::make_unique<protocol::ResolvedRoles>(std::move(resolved.value()))});
   return {};
 }
 
 }  // namespace
 
-Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor) {
+Result<protocol::RoleMap, Error> build_role_map(const SensorConfig& sensor) {
   protocol::RoleMap map = protocol::default_role_map(sensor.number);
   for (const auto& [key, spec] : sensor.roles) {
     if (auto applied = protocol::apply_role_spec(map, key, spec); !applied) {
-      return unexpected(fmt::format("sensor {}: roles.{}: {}", sensor.number, key, applied.error()));
+      return unexpected(applied.error().with_context(fmt::format("sensor {}: roles.{}", sensor.number, key)));
     }
   }
   for (const auto& [key, spec] : sensor.e2e) {
     if (auto applied = protocol::apply_e2e_spec(map, key, spec); !applied) {
-      return unexpected(fmt::format("sensor {}: e2e.{}: {}", sensor.number, key, applied.error()));
+      return unexpected(applied.error().with_context(fmt::format("sensor {}: e2e.{}", sensor.number, key)));
     }
   }
   return map;
@@ -58,7 +58,7 @@ const protocol::ResolvedRoles* Binding::roles(int sensor_number) const noexcept 
   return nullptr;
 }
 
-Result<Binding, std::string> bind(const GatewayConfig& config) {
+Result<Binding, Error> bind(const GatewayConfig& config) {
   Binding binding;
   auto main_dbc = dbc::load_dbc(config.dbc_path, config.strict_dbc, &binding.warnings);
   if (!main_dbc) return unexpected(main_dbc.error());
@@ -75,7 +75,7 @@ Result<Binding, std::string> bind(const GatewayConfig& config) {
   return binding;
 }
 
-Result<Binding, std::string> bind_default(std::unique_ptr<dbc::LoadedDbc> dbc, int sensor_number) {
+Result<Binding, Error> bind_default(std::unique_ptr<dbc::LoadedDbc> dbc, int sensor_number) {
   Binding binding;
   binding.dbcs.push_back(std::move(dbc));
   SensorConfig sensor;

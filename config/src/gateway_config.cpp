@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -81,25 +83,25 @@ void read_sensors(TomlReader& reader, const toml::table& root, GatewayConfig& co
 
 }  // namespace
 
-Result<GatewayConfig, ConfigError> parse_config(std::string_view text, std::string_view name,
+Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_view name,
                                                 const GatewayConfig& base) {
   TomlReader reader{std::string(name)};
   const auto root = reader.parse(text);
-  if (!root) return unexpected(ConfigError{*reader.error()});
+  if (!root) return unexpected(Error::bad_data(*reader.error()));
   GatewayConfig config = base;
   reader.check_keys(*root, "top level", {"gateway", "sensor"});
   if (const toml::table* gateway = reader.table(*root, "gateway")) read_gateway(reader, *gateway, config);
   read_sensors(reader, *root, config);
-  if (reader.error()) return unexpected(ConfigError{*reader.error()});
+  if (reader.error()) return unexpected(Error::bad_data(*reader.error()));
   return config;
 }
 
-Result<GatewayConfig, ConfigError> load_config(const std::filesystem::path& path, const GatewayConfig& base) {
+Result<GatewayConfig, Error> load_config(const std::filesystem::path& path, const GatewayConfig& base) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return unexpected(ConfigError{fmt::format("{}: cannot open", path.string())});
+  if (!in) return unexpected(Error::io(fmt::format("{}: cannot open: {}", path.string(), std::strerror(errno))));
   std::ostringstream text;
   text << in.rdbuf();
-  if (in.bad()) return unexpected(ConfigError{fmt::format("{}: read error", path.string())});
+  if (in.bad()) return unexpected(Error::io(fmt::format("{}: read error", path.string())));
   return parse_config(text.str(), path.string(), base);
 }
 

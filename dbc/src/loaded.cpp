@@ -5,13 +5,13 @@
 
 namespace anglegw::dbc {
 
-Result<std::unique_ptr<LoadedDbc>, std::string> load_dbc(const std::string& path, bool strict,
+Result<std::unique_ptr<LoadedDbc>, Error> load_dbc(const std::string& path, bool strict,
                                                          std::vector<std::string>* warnings) {
   ParseOptions options;
   options.strict = strict;
   auto database = path.empty() ? parse_string(embedded_anglegw_dbc(), options, kEmbeddedDbcName)
                                : load_file(path, options);
-  if (!database) return unexpected(database.error().to_string());
+  if (!database) return unexpected(to_error(database.error()));
   if (warnings) {
     for (const auto& warning : database->warnings) warnings->push_back(warning.to_string());
   }

@@ -1373,7 +1373,10 @@ void Parser::derive_properties(Message& m) {
   }
 }
 
-std::string read_file(const std::filesystem::path& path, std::size_t limit, std::string& error) {
+// The file's text; on failure `error` says why and `io` whether the system refused (else the
+// file is too large).
+std::string read_file(const std::filesystem::path& path, std::size_t limit, std::string& error, bool& io) {
+  io = true;
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     error = std::string("cannot open: ") + std::strerror(errno);
@@ -1381,11 +1384,13 @@ std::string read_file(const std::filesystem::path& path, std::size_t limit, std:
   }
   in.seekg(0, std::ios::end);
   const auto size = in.tellg();
-  if (size < 0) {
+  std::error_code not_a_file;
+  if (size < 0 || std::filesystem::is_directory(path, not_a_file)) {
     error = "cannot read";
     return {};
   }
   if (static_cast<std::uint64_t>(size) > limit) {
+    io = false;
     error = "file too large (" + std::to_string(static_cast<std::uint64_t>(size)) + " bytes)";
     return {};
   }
@@ -1417,10 +1422,15 @@ Result<Database, ParseError> parse_string(std::string_view text, const ParseOpti
   }
 }
 
+Error to_error(const ParseError& error) {
+  return {error.io ? ErrorKind::kIo : ErrorKind::kBadData, error.to_string()};
+}
+
 Result<Database, ParseError> load_file(const std::filesystem::path& path, const ParseOptions& options) {
   std::string error;
-  const std::string text = read_file(path, options.max_file_size, error);
-  if (!error.empty()) return unexpected(ParseError{path.string(), 0, 0, error});
+  bool io = false;
+  const std::string text = read_file(path, options.max_file_size, error, io);
+  if (!error.empty()) return unexpected(ParseError{path.string(), 0, 0, error, io});
   return parse_string(text, options, path.string());
 }
 

@@ -385,7 +385,7 @@ const CalibrationSetResult& CalibrateResult::primary() const {
   return sets.at(best);
 }
 
-Result<CalibrateResult, std::string> calibrate(const EolLog& log, const CalibrateOptions& options) {
+Result<CalibrateResult, Error> calibrate(const EolLog& log, const CalibrateOptions& options) {
   CalibrateResult result;
   result.method = options.method;
   result.rejected_e2e = log.rejected_e2e;
@@ -393,7 +393,7 @@ Result<CalibrateResult, std::string> calibrate(const EolLog& log, const Calibrat
   result.rejected_status = log.rejected_status;
   result.log_samples = log.samples.size();
   result.has_reference = !log.references.empty();
-  if (log.samples.empty()) return unexpected(std::string("no valid SENSOR_RAW sample in the log"));
+  if (log.samples.empty()) return unexpected(Error::bad_data(std::string("no valid SENSOR_RAW sample in the log")));
 
   std::vector<RawSample> sorted = log.samples;
   std::stable_sort(sorted.begin(), sorted.end(),
@@ -416,13 +416,13 @@ Result<CalibrateResult, std::string> calibrate(const EolLog& log, const Calibrat
   std::vector<Item> work;
   if (needs_reference(options.method)) {
     if (!result.has_reference)
-      return unexpected(std::string(to_string(options.method)) +
+      return unexpected(Error::bad_data(std::string(to_string(options.method)) +
                         " needs reference angles (REF_ANGLE frames) and the log has none: use --method ellipse or "
-                        "minmax, or log the bench encoder");
+                        "minmax, or log the bench encoder"));
     if (result.paired == 0)
-      return unexpected("no sample could be paired with a reference angle (" + std::to_string(log.references.size()) +
+      return unexpected(Error::bad_data("no sample could be paired with a reference angle (" + std::to_string(log.references.size()) +
                         " REF_ANGLE frames, " + to_string(result.bench) +
-                        " bench): check --pairing-window / --ref-latency and that the encoder is logged");
+                        " bench): check --pairing-window / --ref-latency and that the encoder is logged"));
     for (const Item& it : all)
       if (!std::isnan(it.reference_deg)) work.push_back(it);
   } else {
@@ -452,14 +452,16 @@ Result<CalibrateResult, std::string> calibrate(const EolLog& log, const Calibrat
     const double t0 = m.front().temperature_c;
     const std::size_t n = m.size();
     auto set = fit_group(std::move(m), options);
-    if (!set) return unexpected("set at " + fmt("%.1f °C", t0) + " (" + std::to_string(n) + " samples): " + set.error());
+    if (!set) {
+      return unexpected(Error::bad_data("set at " + fmt("%.1f °C", t0) + " (" + std::to_string(n) + " samples): " + set.error()));
+    }
     result.rejected_radius += set->rejected_radius;
     result.sets.push_back(std::move(set.value()));
   }
-  if (result.sets.empty()) return unexpected(std::string("no temperature group has enough samples"));
+  if (result.sets.empty()) return unexpected(Error::bad_data(std::string("no temperature group has enough samples")));
   if (result.sets.size() > calib::kMaxTemperaturePoints)
-    return unexpected("the log gives " + std::to_string(result.sets.size()) + " temperature sets, at most " +
-                      std::to_string(calib::kMaxTemperaturePoints) + " are stored: use --temperature-bins");
+    return unexpected(Error::bad_data("the log gives " + std::to_string(result.sets.size()) + " temperature sets, at most " +
+                      std::to_string(calib::kMaxTemperaturePoints) + " are stored: use --temperature-bins"));
   std::sort(result.sets.begin(), result.sets.end(),
             [](const CalibrationSetResult& a, const CalibrationSetResult& b) { return a.temperature_c < b.temperature_c; });
   return result;

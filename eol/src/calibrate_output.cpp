@@ -129,7 +129,7 @@ std::string calibrate_table(const CalibrateResult& result) {
   return out;
 }
 
-Result<calib::SensorCalibration, std::string> merge_calibration(const std::optional<calib::SensorCalibration>& existing,
+Result<calib::SensorCalibration, Error> merge_calibration(const std::optional<calib::SensorCalibration>& existing,
                                                                 const CalibrateResult& result, int sensor,
                                                                 const std::string& date_iso,
                                                                 double merge_tolerance_c) {
@@ -155,8 +155,8 @@ Result<calib::SensorCalibration, std::string> merge_calibration(const std::optio
   std::sort(store.eol.begin(), store.eol.end(),
             [](const calib::EolRecord& a, const calib::EolRecord& b) { return a.temperature_c < b.temperature_c; });
   if (store.eol.size() > calib::kMaxTemperaturePoints)
-    return unexpected("the store would hold " + std::to_string(store.eol.size()) + " temperature sets, at most " +
-                      std::to_string(calib::kMaxTemperaturePoints));
+    return unexpected(Error::bad_data("the store would hold " + std::to_string(store.eol.size()) + " temperature sets, at most " +
+                      std::to_string(calib::kMaxTemperaturePoints)));
   return store;
 }
 

@@ -96,14 +96,14 @@ void EolCollector::add(const protocol::Frame& frame) {
   }
 }
 
-Result<EolLog, std::string> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles) {
+Result<EolLog, Error> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles) {
   auto reader = protocol::CandumpReader::open(path, protocol::ReadMode::kSkipAndCount);
-  if (!reader) return unexpected(reader.error().message);
+  if (!reader) return unexpected(protocol::to_error(reader.error()));
   EolCollector collector(roles);
   protocol::LogRecord record;
   while (true) {
     auto more = reader->next(record);
-    if (!more) return unexpected(more.error().message);
+    if (!more) return unexpected(protocol::to_error(more.error()));
     if (!more.value()) break;
     collector.add(record.frame);
   }

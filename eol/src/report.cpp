@@ -87,8 +87,8 @@ std::vector<double> error_spectrum(const std::vector<double>& angle_deg, const s
   return amplitude;
 }
 
-Result<Report, std::string> make_report(const EolLog& log, const ReportInput& input) {
-  if (log.samples.empty()) return unexpected(std::string("no valid SENSOR_RAW sample in the log"));
+Result<Report, Error> make_report(const EolLog& log, const ReportInput& input) {
+  if (log.samples.empty()) return unexpected(Error::bad_data(std::string("no valid SENSOR_RAW sample in the log")));
   Report report;
   detail::ReportTables tables;
   const bool has_reference = !log.references.empty();
@@ -99,11 +99,11 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
   if (input.store && !input.store->eol.empty() && !options.previous) options.previous = input.store->to_set();
   auto fitted = calibrate(log, options);
   if (!fitted && has_reference) {
-    report.warnings.push_back("nllsq on this log failed (" + fitted.error() + "); trying ellipse");
+    report.warnings.push_back("nllsq on this log failed (" + fitted.error().message + "); trying ellipse");
     options.method = CalibMethod::kEllipse;
     fitted = calibrate(log, options);
   }
-  if (!fitted) report.warnings.push_back("no calibration could be fitted on this log: " + fitted.error());
+  if (!fitted) report.warnings.push_back("no calibration could be fitted on this log: " + fitted.error().message);
   else tables.fitted = fitted.value();
 
   calib::CalibrationSet after;
@@ -123,7 +123,7 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
   calib::CorrectorOptions co;
   co.arctan = calib::ArctanMethod::kStd;
   auto corrector = calib::Corrector::create(after, co);
-  if (!corrector) return unexpected("the calibration cannot be applied: " + corrector.error().message);
+  if (!corrector) return unexpected(Error::bad_data("the calibration cannot be applied: " + corrector.error().message));
 
   std::vector<RawSample> sorted = log.samples;
   std::stable_sort(sorted.begin(), sorted.end(),

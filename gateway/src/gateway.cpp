@@ -19,7 +19,7 @@ namespace {
 
 // The sensor's store, or nullopt when there is none yet; an unreadable store is an error (a
 // gateway that overwrote it would lose the calibration).
-Result<std::optional<calib::SensorCalibration>, std::string> load_store(const std::filesystem::path& store,
+Result<std::optional<calib::SensorCalibration>, Error> load_store(const std::filesystem::path& store,
                                                                         const config::SensorConfig& sensor,
                                                                         const Gateway::LogFunction& log) {
   auto loaded = calib::load_calibration(store);
@@ -28,7 +28,7 @@ Result<std::optional<calib::SensorCalibration>, std::string> load_store(const st
     if (loaded->from_backup) log(store.string() + ": using the last good copy " + loaded->source.string(), true);
     return std::optional<calib::SensorCalibration>(loaded->calibration);
   }
-  if (loaded.error().status != calib::CalibStatus::kNotFound) return unexpected(store.string() + ": " + loaded.error().message);
+  if (loaded.error().status != calib::CalibStatus::kNotFound) return unexpected(calib::to_error(loaded.error()));
   log(store.string() + ": no calibration store yet; sensor " + std::to_string(sensor.number) +
           " runs uncalibrated (online adaptation " + (sensor.online == config::OnlineMethod::kOff ? "off" : "on") + ")",
       false);
@@ -37,7 +37,7 @@ Result<std::optional<calib::SensorCalibration>, std::string> load_store(const st
 
 }  // namespace
 
-Result<Gateway::Build, std::string> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
+Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
   Build build;
   auto binding = config::bind(config);
   if (!binding) return unexpected(binding.error());
@@ -48,19 +48,19 @@ Result<Gateway::Build, std::string> Gateway::build(const config::GatewayConfig& 
     auto stored = load_store(store, sensor, log);
     if (!stored) return unexpected(stored.error());
     auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
-    if (!pipeline) return unexpected("sensor " + std::to_string(sensor.number) + ": " + pipeline.error());
+    if (!pipeline) return unexpected(pipeline.error().with_context("sensor " + std::to_string(sensor.number)));
     build.store_contents.push_back(pipeline->calibration_for_store());
     build.pipelines.push_back(std::move(pipeline.value()));
     build.store_paths.push_back(store);
   }
-  if (build.pipelines.empty()) return unexpected(std::string("no sensor is enabled in the configuration"));
+  if (build.pipelines.empty()) return unexpected(Error::usage("no sensor is enabled in the configuration"));
   // Two sensors must not listen to the same frames.
   const auto& sensors = build.binding.sensors;
   for (std::size_t a = 0; a < sensors.size(); ++a) {
     for (std::size_t b = a + 1; b < sensors.size(); ++b) {
       if (sensors[a].roles->message(protocol::MessageSlot::kSensorRaw)->key() ==
           sensors[b].roles->message(protocol::MessageSlot::kSensorRaw)->key()) {
-        return unexpected(std::string("two sensors read the same input message"));
+        return unexpected(Error::bad_data("two sensors read the same input message"));
       }
     }
   }
@@ -68,7 +68,7 @@ Result<Gateway::Build, std::string> Gateway::build(const config::GatewayConfig& 
   return build;
 }
 
-Result<std::unique_ptr<Gateway>, std::string> Gateway::create(const config::GatewayConfig& config, LogFunction log,
+Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayConfig& config, LogFunction log,
                                                               bool persist) {
   auto built = build(config, log);
   if (!built) return unexpected(built.error());
@@ -151,7 +151,7 @@ void Gateway::flush_stores() {
   store_writer_->flush();
 }
 
-Result<void, std::string> Gateway::reload(const config::GatewayConfig& config) {
+Result<void, Error> Gateway::reload(const config::GatewayConfig& config) {
   flush_stores();  // the stores then hold the latest runtime state the new pipelines start from
   auto built = build(config, log_);
   if (!built) return unexpected(built.error());

@@ -74,7 +74,7 @@ void log_transport_event(const protocol::TransportEvent& event) {
 
 }  // namespace
 
-Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& options) {
+Result<LiveSummary, Error> run_live(Gateway& gateway, const LiveOptions& options) {
   const config::GatewayConfig& config = gateway.config();
   protocol::TransportOptions input_options;
   input_options.interface = config.iface_in;
@@ -86,7 +86,7 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
   input_options.deliver_error_frames = false;
   input_options.receive_buffer_bytes = 1 << 20;  // absorb bursts; the kernel counts what still overflows
   auto input = protocol::Transport::open(input_options);
-  if (!input) return unexpected(input.error().message);
+  if (!input) return unexpected(protocol::to_error(input.error()));
   input->set_event_handler(log_transport_event);
 
   std::optional<protocol::Transport> separate_output;
@@ -97,13 +97,13 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
     output_options.receive_error_frames = true;
     output_options.deliver_error_frames = false;
     auto output = protocol::Transport::open(output_options);
-    if (!output) return unexpected(output.error().message);
+    if (!output) return unexpected(protocol::to_error(output.error()));
     output->set_event_handler(log_transport_event);
     separate_output.emplace(std::move(output.value()));
   }
   protocol::Transport& output = separate_output ? *separate_output : *input;
   if (gateway.any_fd_output() && !output.fd_enabled()) {
-    return unexpected(config.iface_out + ": an output message is CAN FD but the interface is classic CAN");
+    return unexpected(Error::usage(config.iface_out + ": an output message is CAN FD but the interface is classic CAN"));
   }
 
   sigset_t signals;
@@ -111,12 +111,12 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
-  if (pthread_sigmask(SIG_BLOCK, &signals, nullptr) != 0) return unexpected(std::string("cannot block signals"));
+  if (pthread_sigmask(SIG_BLOCK, &signals, nullptr) != 0) return unexpected(Error::io("cannot block signals"));
   Fd signal_fd(signalfd(-1, &signals, SFD_NONBLOCK | SFD_CLOEXEC));
   Fd timer_fd(timerfd_create(CLOCK_REALTIME, TFD_NONBLOCK | TFD_CLOEXEC));
   Fd epoll_fd(epoll_create1(EPOLL_CLOEXEC));
   if (signal_fd.get() < 0 || timer_fd.get() < 0 || epoll_fd.get() < 0) {
-    return unexpected(std::string("event loop: ") + std::strerror(errno));
+    return unexpected(Error::io(std::string("event loop: ") + std::strerror(errno)));
   }
   auto watch = [&](int fd) {
     epoll_event event{};
@@ -126,7 +126,7 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
   };
   if (!watch(input->fd()) || !watch(signal_fd.get()) || !watch(timer_fd.get()) ||
       (separate_output && !watch(separate_output->fd()))) {
-    return unexpected(std::string("epoll: ") + std::strerror(errno));
+    return unexpected(Error::io(std::string("epoll: ") + std::strerror(errno)));
   }
 
   std::int64_t watchdog_period_ns = 0;
@@ -192,7 +192,7 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
     const int ready = epoll_wait(epoll_fd.get(), events.data(), static_cast<int>(events.size()), -1);
     if (ready < 0) {
       if (errno == EINTR) continue;
-      return unexpected(std::string("epoll_wait: ") + std::strerror(errno));
+      return unexpected(Error::io(std::string("epoll_wait: ") + std::strerror(errno)));
     }
     std::int64_t newest_rx_ns = 0;  // kernel receive time of the newest frame of this wake-up
     for (int e = 0; e < ready; ++e) {
@@ -233,14 +233,14 @@ Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& o
             if (!options.reload_config) continue;
             auto new_config = options.reload_config();
             if (!new_config) {
-              spdlog::error("reload failed, keeping the running configuration: {}", new_config.error());
+              spdlog::error("reload failed, keeping the running configuration: {}", new_config.error().message);
               continue;
             }
             if (new_config->iface_in != config.iface_in || new_config->iface_out != config.iface_out) {
               spdlog::warn("reload: interface changes take effect on restart only");
             }
             if (auto reloaded = gateway.reload(new_config.value()); !reloaded) {
-              spdlog::error("reload failed, keeping the running configuration: {}", reloaded.error());
+              spdlog::error("reload failed, keeping the running configuration: {}", reloaded.error().message);
             } else {
               spdlog::info("reloaded");
             }

@@ -39,17 +39,17 @@ SensorPipeline::SensorPipeline(const config::SensorConfig& config, const protoco
       tracker_(config.turn_unknown_policy),
       shaft_rate_(static_cast<std::int64_t>(config.rate_window_ms * 1e6)) {}
 
-Result<SensorPipeline, std::string> SensorPipeline::create(const config::SensorConfig& config,
+Result<SensorPipeline, Error> SensorPipeline::create(const config::SensorConfig& config,
                                                            const protocol::ResolvedRoles& roles,
                                                            const std::optional<calib::SensorCalibration>& stored) {
   SensorPipeline pipeline(config, roles);
   pipeline.input_ = roles.message(MessageSlot::kSensorRaw);
-  if (!pipeline.input_) return unexpected(std::string("sensor input message (sensor_raw) is not bound"));
+  if (!pipeline.input_) return unexpected(Error::bad_data("sensor input message (sensor_raw) is not bound"));
   if (!roles.bound(Role::kRawX) || !roles.bound(Role::kRawY)) {
-    return unexpected(std::string("roles raw_x and raw_y must be bound"));
+    return unexpected(Error::bad_data("roles raw_x and raw_y must be bound"));
   }
   if (!roles.message(MessageSlot::kAngleOut) || !roles.bound(Role::kAngle)) {
-    return unexpected(std::string("output message (angle_out) and role angle must be bound"));
+    return unexpected(Error::bad_data("output message (angle_out) and role angle must be bound"));
   }
   // With commands disabled, CALIB_CMD is still acknowledged (refused) so a tester knows why.
   pipeline.command_ = roles.message(MessageSlot::kCalibCmd);
@@ -91,7 +91,7 @@ Result<SensorPipeline, std::string> SensorPipeline::create(const config::SensorC
       set.zero_offset_deg = 0.0;  // the zero is applied after unwrapping (multi-turn)
       set.radius_band = {config.radius_min, config.radius_max};
       auto corrector = calib::Corrector::create(set);
-      if (!corrector) return unexpected("calibration store: " + corrector.error().message);
+      if (!corrector) return unexpected(Error::bad_data("calibration store: " + corrector.error().message));
       pipeline.corrector_.emplace(std::move(corrector.value()));
       if (config.online == config::OnlineMethod::kRls) pipeline.rls_.emplace(set);
       if (config.online == config::OnlineMethod::kMinMax) pipeline.minmax_.emplace(set);

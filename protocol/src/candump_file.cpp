@@ -18,6 +18,10 @@ std::string io_message(const std::string& name, int error) { return name + ": " 
 
 }  // namespace
 
+Error to_error(const CandumpFileError& error) {
+  return {error.io ? ErrorKind::kIo : ErrorKind::kBadData, error.message};
+}
+
 struct CandumpReader::Impl {
   std::string name;
   ReadMode mode = ReadMode::kStopAtFirstError;

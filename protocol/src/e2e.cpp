@@ -117,8 +117,8 @@ std::string_view to_string(E2eStatus status) noexcept {
   return "?";
 }
 
-Result<void, std::string> validate(const E2eConfig& config) {
-  const auto fail = [](std::string why) { return unexpected(std::move(why)); };
+Result<void, Error> validate(const E2eConfig& config) {
+  const auto fail = [](std::string why) { return unexpected(Error::bad_data(std::move(why))); };
   if (static_cast<std::size_t>(config.algorithm) >= kE2eAlgorithmCount) {
     return fail("unknown E2E algorithm");
   }

@@ -291,7 +291,7 @@ std::pair<std::string_view, std::string_view> split_ref(std::string_view ref) {
 }
 
 // Points `slot` at `message` (see apply_role_spec).
-Result<void, std::string> use_message(RoleMap& map, MessageSlot slot, std::string_view message,
+Result<void, Error> use_message(RoleMap& map, MessageSlot slot, std::string_view message,
                                       const std::string& context) {
   MessageRoleConfig& m = map[slot];
   if (m.message == message) {
@@ -299,8 +299,8 @@ Result<void, std::string> use_message(RoleMap& map, MessageSlot slot, std::strin
     return {};
   }
   if (m.configured) {
-    return unexpected(context + ": message slot " + std::string(to_string(slot)) +
-                      " is already bound to message " + quoted(m.message) + ", not " + quoted(message));
+    return unexpected(Error::bad_data(context + ": message slot " + std::string(to_string(slot)) +
+                      " is already bound to message " + quoted(m.message) + ", not " + quoted(message)));
   }
   m.message = std::string(message);
   m.counter.clear();
@@ -316,11 +316,11 @@ Result<void, std::string> use_message(RoleMap& map, MessageSlot slot, std::strin
 }
 
 // A "[MESSAGE.]SIGNAL" reference for `slot`: switches the slot when a message is named.
-Result<std::string, std::string> signal_ref(RoleMap& map, MessageSlot slot, std::string_view ref,
+Result<std::string, Error> signal_ref(RoleMap& map, MessageSlot slot, std::string_view ref,
                                             const std::string& context) {
   const auto [message, signal] = split_ref(ref);
   if (signal.empty() || signal.find('.') != std::string_view::npos) {
-    return unexpected(context + ": " + quoted(ref) + " is not SIGNAL or MESSAGE.SIGNAL");
+    return unexpected(Error::bad_data(context + ": " + quoted(ref) + " is not SIGNAL or MESSAGE.SIGNAL"));
   }
   if (!message.empty()) {
     if (auto used = use_message(map, slot, message, context); !used) {
@@ -461,9 +461,9 @@ std::optional<ByteField> byte_field_of(const dbc::Signal& signal) noexcept {
                    static_cast<std::uint8_t>(signal.length)};
 }
 
-Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
+Result<ResolvedRoles, Error> ResolvedRoles::resolve(const RoleMap& map,
                                                           std::span<const DbcSource> sources) {
-  const auto fail = [](std::string why) { return unexpected(std::move(why)); };
+  const auto fail = [](std::string why) { return unexpected(Error::bad_data(std::move(why))); };
   if (sources.empty()) {
     return fail("no DBC to resolve the message roles against");
   }
@@ -577,7 +577,7 @@ Result<ResolvedRoles, std::string> ResolvedRoles::resolve(const RoleMap& map,
       e2e.data_id_list.fill(data_id);
     }
     if (auto valid = validate(e2e); !valid) {
-      return fail(where + " (message " + quoted(cfg.message) + "): " + valid.error());
+      return fail(where + " (message " + quoted(cfg.message) + "): " + valid.error().message);
     }
 
     // Start-value template: every signal at GenSigStartValue (or 0).
@@ -937,7 +937,7 @@ WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::ui
 
 namespace anglegw::protocol {
 
-Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, std::string_view spec) {
+Result<void, Error> apply_role_spec(RoleMap& map, std::string_view key, std::string_view spec) {
   const std::string context = join({"roles.", key});
   const auto words = tokens(spec);
 
@@ -958,10 +958,10 @@ Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, st
       const auto eq = word.find('=');
       const std::string_view name = word.substr(0, eq);
       const std::string_view value = eq == std::string_view::npos ? std::string_view{} : word.substr(eq + 1);
-      const auto need_value = [&]() -> Result<void, std::string> {
+      const auto need_value = [&]() -> Result<void, Error> {
         if (eq == std::string_view::npos || value.empty()) {
-          return unexpected(context + ": option " + quoted(name) + " needs a value (" + std::string(name) +
-                            "=...)");
+          return unexpected(Error::bad_data(context + ": option " + quoted(name) + " needs a value (" + std::string(name) +
+                            "=...)"));
         }
         return {};
       };
@@ -986,12 +986,12 @@ Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, st
         }
         const auto v = parse_double(value);
         if (!v) {
-          return unexpected(context + ": " + std::string(name) + " " + quoted(value) + " is not a number");
+          return unexpected(Error::bad_data(context + ": " + std::string(name) + " " + quoted(value) + " is not a number"));
         }
         (name == "gain" ? binding.gain : binding.offset) = *v;
       } else {
-        return unexpected(context + ": unknown option " + quoted(word) +
-                          " (magnitude, invert, sign=, sign_positive=, fine=, gain=, offset=)");
+        return unexpected(Error::bad_data(context + ": unknown option " + quoted(word) +
+                          " (magnitude, invert, sign=, sign_positive=, fine=, gain=, offset=)"));
       }
     }
     // The slot may have been switched (and its roles cleared) while parsing: assign last.
@@ -1016,7 +1016,7 @@ Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, st
     MessageRoleConfig& m = map[*slot];
     const std::string_view value = words.empty() ? std::string_view{} : words.front();
     if (words.size() > 1) {
-      return unexpected(context + ": expected one name, got " + quoted(spec));
+      return unexpected(Error::bad_data(context + ": expected one name, got " + quoted(spec)));
     }
     if (what == "message") {
       if (value.empty() || value == "none") {
@@ -1043,13 +1043,13 @@ Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key, st
     (what == "counter" ? map[*slot].counter : map[*slot].checksum) = std::move(signal).value();
     return {};
   }
-  return unexpected(context +
+  return unexpected(Error::bad_data(context +
                     ": unknown role (roles are raw_x, angle, angle_valid, ...; message settings are "
                     "<slot>_message, <slot>_dbc, <slot>_counter, <slot>_checksum with slots "
-                    "sensor_raw, reference, angle_out, gw_status, calib_params, calib_cmd, calib_ack)");
+                    "sensor_raw, reference, angle_out, gw_status, calib_params, calib_cmd, calib_ack)"));
 }
 
-Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key, std::string_view spec) {
+Result<void, Error> apply_e2e_spec(RoleMap& map, std::string_view key, std::string_view spec) {
   const std::string context = join({"e2e.", key});
   auto slot = parse_message_slot(key);
   if (!slot) {
@@ -1060,16 +1060,16 @@ Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key, std
     }
   }
   if (!slot) {
-    return unexpected(context + ": not a message slot (sensor_raw, angle_out, ...) or a bound message name");
+    return unexpected(Error::bad_data(context + ": not a message slot (sensor_raw, angle_out, ...) or a bound message name"));
   }
   const auto words = tokens(spec);
   if (words.empty()) {
-    return unexpected(context + ": empty E2E spec (use \"none\")");
+    return unexpected(Error::bad_data(context + ": empty E2E spec (use \"none\")"));
   }
   const auto algorithm = parse_e2e_algorithm(words.front());
   if (!algorithm || *algorithm == E2eAlgorithm::kCustom) {
-    return unexpected(context + ": unknown E2E algorithm " + quoted(words.front()) +
-                      " (none, crc8h2f, autosar_p2, crc8_sae_j1850, xor, hyundai_sas11)");
+    return unexpected(Error::bad_data(context + ": unknown E2E algorithm " + quoted(words.front()) +
+                      " (none, crc8h2f, autosar_p2, crc8_sae_j1850, xor, hyundai_sas11)"));
   }
   MessageRoleConfig m = map[*slot];
   m.algorithm = *algorithm;
@@ -1083,7 +1083,7 @@ Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key, std
     } else if (name == "data_id") {
       const auto v = parse_byte(value);
       if (!v) {
-        return unexpected(context + ": data_id " + quoted(value) + " is not 0-255");
+        return unexpected(Error::bad_data(context + ": data_id " + quoted(value) + " is not 0-255"));
       }
       m.data_id = *v;
     } else if (name == "data_id_list") {
@@ -1095,7 +1095,7 @@ Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key, std
         const std::string_view item = rest.substr(0, comma);
         const auto v = parse_byte(item);
         if (!v || n == list.size()) {
-          return unexpected(context + ": data_id_list needs 1 or 16 values 0-255");
+          return unexpected(Error::bad_data(context + ": data_id_list needs 1 or 16 values 0-255"));
         }
         list[n++] = *v;
         rest = comma == std::string_view::npos ? std::string_view{} : rest.substr(comma + 1);
@@ -1103,24 +1103,24 @@ Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key, std
       if (n == 1) {
         list.fill(list[0]);
       } else if (n != 16) {
-        return unexpected(context + ": data_id_list needs 1 or 16 values, got " + std::to_string(n));
+        return unexpected(Error::bad_data(context + ": data_id_list needs 1 or 16 values, got " + std::to_string(n)));
       }
       m.data_id_list = list;
     } else if (name == "max_delta") {
       const auto v = parse_uint(value);
       if (!v || *v < 1 || *v > 255) {
-        return unexpected(context + ": max_delta " + quoted(value) + " is not 1-255");
+        return unexpected(Error::bad_data(context + ": max_delta " + quoted(value) + " is not 1-255"));
       }
       m.max_delta = static_cast<std::uint8_t>(*v);
     } else if (name == "timeout_ms") {
       const auto v = parse_double(value);
       if (!v || *v < 0) {
-        return unexpected(context + ": timeout_ms " + quoted(value) + " is not a duration");
+        return unexpected(Error::bad_data(context + ": timeout_ms " + quoted(value) + " is not a duration"));
       }
       m.timeout_ns = static_cast<std::int64_t>(std::llround(*v * 1e6));
     } else {
-      return unexpected(context + ": unknown option " + quoted(word) +
-                        " (data_id=, data_id_list=, max_delta=, timeout_ms=, no_data_id)");
+      return unexpected(Error::bad_data(context + ": unknown option " + quoted(word) +
+                        " (data_id=, data_id_list=, max_delta=, timeout_ms=, no_data_id)"));
     }
   }
   m.e2e_configured = true;

@@ -522,6 +522,18 @@ struct Transport::Impl {
   }
 };
 
+Error to_error(const TransportError& error) {
+  switch (error.code) {
+    case TransportErrorCode::kBadOptions: return Error::usage(error.message);
+    case TransportErrorCode::kNotFd:
+    case TransportErrorCode::kInvalidFrame: return Error::bad_data(error.message);
+    case TransportErrorCode::kNoSuchInterface:
+    case TransportErrorCode::kSocket:
+    case TransportErrorCode::kIo: return Error::io(error.message);
+  }
+  return Error::io(error.message);
+}
+
 Transport::Transport(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Transport::Transport(Transport&&) noexcept = default;
 Transport& Transport::operator=(Transport&&) noexcept = default;

@@ -32,7 +32,7 @@ bool sleep_until(std::int64_t target_ns, const volatile std::sig_atomic_t& stop)
 
 std::int64_t realtime_now_ns() { return clock_ns(CLOCK_REALTIME); }
 
-Result<RealtimeStats, std::string> send_in_real_time(Simulator& simulator, const std::string& iface,
+Result<RealtimeStats, Error> send_in_real_time(Simulator& simulator, const std::string& iface,
                                                      const std::function<void(const SimFrame&)>& observe,
                                                      const volatile std::sig_atomic_t& stop) {
   protocol::TransportOptions options;
@@ -41,7 +41,7 @@ Result<RealtimeStats, std::string> send_in_real_time(Simulator& simulator, const
   options.want_fd = false;
   options.receive_error_frames = false;
   auto opened = protocol::Transport::open(options);
-  if (!opened) return unexpected(opened.error().message);
+  if (!opened) return unexpected(protocol::to_error(opened.error()));
   protocol::Transport transport = std::move(opened).value();
 
   RealtimeStats stats;
@@ -60,7 +60,7 @@ Result<RealtimeStats, std::string> send_in_real_time(Simulator& simulator, const
       have = simulator.next(pending);
     }
     auto sent = transport.send_batch(std::span<const protocol::Frame>(batch.data(), n));
-    if (!sent) return unexpected(sent.error().message);
+    if (!sent) return unexpected(protocol::to_error(sent.error()));
     stats.sent += sent.value();
   }
   stats.interrupted = stop != 0;

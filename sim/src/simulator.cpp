@@ -90,10 +90,10 @@ std::uint64_t FaultCounts::total() const {
   return sum;
 }
 
-Result<dbc::Database, std::string> load_simulator_dbc(const std::filesystem::path& path) {
+Result<dbc::Database, Error> load_simulator_dbc(const std::filesystem::path& path) {
   auto db = path.empty() ? dbc::parse_string(dbc::embedded_anglegw_dbc(), {}, dbc::kEmbeddedDbcName)
                          : dbc::load_file(path);
-  if (!db) return unexpected(db.error().to_string());
+  if (!db) return unexpected(dbc::to_error(db.error()));
   return std::move(db).value();
 }
 
@@ -529,78 +529,80 @@ struct Simulator::Impl {
 
 namespace {
 
-std::string check_config(const SimulatorConfig& c) {
+// The first value out of its range, named (a usage error: the values come from flags or a file
+// whose syntax was already checked).
+Result<void, Error> check_config(const SimulatorConfig& c) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
   auto finite = [](double v) { return std::isfinite(v); };
-  if (!positive(c.rate_hz) || c.rate_hz > 100'000.0) return "rate_hz must be in (0, 100000]";
-  if (!finite(c.duration_s) || c.duration_s < 0.0 || c.duration_s > 1e7) return "duration_s must be in [0, 1e7]";
-  if (c.sensor != 1 && c.sensor != 2) return "sensor must be 1 or 2";
-  if (c.epoch_ns < 0 || c.epoch_ns > kMaxEpochNs) return "the epoch must lie in [0, 4e9] seconds (1970 to 2096)";
+  if (!positive(c.rate_hz) || c.rate_hz > 100'000.0) return unexpected(Error::usage("rate_hz must be in (0, 100000]"));
+  if (!finite(c.duration_s) || c.duration_s < 0.0 || c.duration_s > 1e7) return unexpected(Error::usage("duration_s must be in [0, 1e7]"));
+  if (c.sensor != 1 && c.sensor != 2) return unexpected(Error::usage("sensor must be 1 or 2"));
+  if (c.epoch_ns < 0 || c.epoch_ns > kMaxEpochNs) return unexpected(Error::usage("the epoch must lie in [0, 4e9] seconds (1970 to 2096)"));
   const SensorModelConfig& s = c.sensor_model;
-  if (s.adc_bits < 2 || s.adc_bits > 16) return "adc_bits must be in 2..16";
-  if (!finite(s.noise_sigma) || s.noise_sigma < 0.0) return "noise_sigma must be >= 0";
-  if (!finite(s.saturation) || s.saturation < 0.0) return "saturation must be >= 0";
+  if (s.adc_bits < 2 || s.adc_bits > 16) return unexpected(Error::usage("adc_bits must be in 2..16"));
+  if (!finite(s.noise_sigma) || s.noise_sigma < 0.0) return unexpected(Error::usage("noise_sigma must be >= 0"));
+  if (!finite(s.saturation) || s.saturation < 0.0) return unexpected(Error::usage("saturation must be >= 0"));
   if (calib::validate(s.params) != calib::CalibStatus::kOk)
-    return "sensor parameters invalid (amplitudes > 0, |phase| <= 360, |phase_y - phase_x| < 90)";
+    return unexpected(Error::usage("sensor parameters invalid (amplitudes > 0, |phase| <= 360, |phase_y - phase_x| < 90)"));
   for (int h = 6; h <= calib::kMaxHarmonicOrder; ++h) {
     const calib::HarmonicTerm& t = s.params.harmonics[static_cast<std::size_t>(h)];
     if (t.x_cos != 0.0 || t.x_sin != 0.0 || t.y_cos != 0.0 || t.y_sin != 0.0)
-      return "harmonics: orders 2 to 5 only";
+      return unexpected(Error::usage("harmonics: orders 2 to 5 only"));
   }
   const MotionConfig& m = c.motion;
-  if (!finite(m.start_deg) || !finite(m.speed_deg_s)) return "motion: start_deg and speed_deg_s must be finite";
+  if (!finite(m.start_deg) || !finite(m.speed_deg_s)) return unexpected(Error::usage("motion: start_deg and speed_deg_s must be finite"));
   if (m.kind == MotionKind::kSineSweep && (!positive(m.sweep_period_s) || !finite(m.sweep_turns)))
-    return "motion: sweep_period_s must be > 0";
+    return unexpected(Error::usage("motion: sweep_period_s must be > 0"));
   if (m.kind == MotionKind::kSteps &&
       (m.step_count < 1 || !positive(m.step_dwell_s) || !finite(m.step_transition_s) || m.step_transition_s < 0.0 ||
        !finite(m.step_deg)))
-    return "motion: steps need step_count >= 1, step_dwell_s > 0, step_transition_s >= 0";
+    return unexpected(Error::usage("motion: steps need step_count >= 1, step_dwell_s > 0, step_transition_s >= 0"));
   if (m.kind == MotionKind::kRandom &&
       (!positive(m.random_rate_min_deg_s) || m.random_rate_max_deg_s < m.random_rate_min_deg_s ||
        !finite(m.random_rate_max_deg_s) || !finite(m.random_range_deg) || m.random_range_deg < 0.0 ||
        !finite(m.random_hold_max_s) || m.random_hold_max_s < 0.0))
-    return "motion: random needs 0 < random_rate_min_deg_s <= random_rate_max_deg_s, range and hold >= 0";
+    return unexpected(Error::usage("motion: random needs 0 < random_rate_min_deg_s <= random_rate_max_deg_s, range and hold >= 0"));
   const BenchConfig& b = c.bench;
   if (b.mode != BenchMode::kNone) {
-    if (!positive(b.ref_cycle_s)) return "bench: ref_cycle_s must be > 0";
-    if (!finite(b.ref_latency_s) || b.ref_latency_s < 0.0) return "bench: ref_latency_s must be >= 0";
-    if (!finite(b.start_deg) || !finite(b.ref_offset_deg)) return "bench: start_deg and ref_offset_deg must be finite";
+    if (!positive(b.ref_cycle_s)) return unexpected(Error::usage("bench: ref_cycle_s must be > 0"));
+    if (!finite(b.ref_latency_s) || b.ref_latency_s < 0.0) return unexpected(Error::usage("bench: ref_latency_s must be >= 0"));
+    if (!finite(b.start_deg) || !finite(b.ref_offset_deg)) return unexpected(Error::usage("bench: start_deg and ref_offset_deg must be finite"));
   }
   if (b.mode == BenchMode::kStepping) {
-    if (b.positions < 1 || b.positions > 1'000'000) return "bench: positions must be in 1..1000000";
-    if (!positive(b.dwell_s) || !finite(b.move_s) || b.move_s < 0.0) return "bench: dwell_s > 0, move_s >= 0";
-    if (!finite(b.settle_s) || b.settle_s < 0.0 || b.settle_s >= b.dwell_s) return "bench: 0 <= settle_s < dwell_s";
+    if (b.positions < 1 || b.positions > 1'000'000) return unexpected(Error::usage("bench: positions must be in 1..1000000"));
+    if (!positive(b.dwell_s) || !finite(b.move_s) || b.move_s < 0.0) return unexpected(Error::usage("bench: dwell_s > 0, move_s >= 0"));
+    if (!finite(b.settle_s) || b.settle_s < 0.0 || b.settle_s >= b.dwell_s) return unexpected(Error::usage("bench: 0 <= settle_s < dwell_s"));
   }
-  if (b.mode == BenchMode::kContinuous && !finite(b.speed_deg_s)) return "bench: speed_deg_s must be finite";
+  if (b.mode == BenchMode::kContinuous && !finite(b.speed_deg_s)) return unexpected(Error::usage("bench: speed_deg_s must be finite"));
   const TemperatureConfig& t = c.temperature;
   if (!finite(t.constant_c) || !finite(t.ramp_from_c) || !finite(t.ramp_to_c) || !finite(t.ramp_start_s) ||
       !finite(t.ramp_duration_s) || t.ramp_duration_s < 0.0)
-    return "temperature: values must be finite, ramp_duration_s >= 0";
+    return unexpected(Error::usage("temperature: values must be finite, ramp_duration_s >= 0"));
   if (t.kind == TemperatureKind::kPlateaus &&
       (t.plateaus_c.empty() || !positive(t.plateau_hold_s) || !finite(t.plateau_transition_s) ||
        t.plateau_transition_s < 0.0))
-    return "temperature: plateaus need at least one value, plateau_hold_s > 0, plateau_transition_s >= 0";
+    return unexpected(Error::usage("temperature: plateaus need at least one value, plateau_hold_s > 0, plateau_transition_s >= 0"));
   for (const FaultSpec& f : c.faults) {
     if (!finite(f.at_s) || f.at_s < 0.0 || !finite(f.every_s) || f.every_s < 0.0)
-      return fmt::format("fault {}: at_s and every_s must be >= 0", to_string(f.kind));
-    if (f.count == 0) return fmt::format("fault {}: count must be >= 1", to_string(f.kind));
+      return unexpected(Error::usage(fmt::format("fault {}: at_s and every_s must be >= 0", to_string(f.kind))));
+    if (f.count == 0) return unexpected(Error::usage(fmt::format("fault {}: count must be >= 1", to_string(f.kind))));
     if (f.kind == FaultKind::kCounterGap && f.count > 15)
-      return "fault counter_gap: count (values skipped) must be 1..15";
+      return unexpected(Error::usage("fault counter_gap: count (values skipped) must be 1..15"));
   }
   return {};
 }
 
 // The written message of `slot` and the roles the simulator needs in it.
-std::string bind_plan(const protocol::ResolvedRoles& roles, protocol::MessageSlot slot,
-                      std::initializer_list<protocol::Role> required, Simulator::Impl::MessagePlan& plan) {
+Result<void, Error> bind_plan(const protocol::ResolvedRoles& roles, protocol::MessageSlot slot,
+                              std::initializer_list<protocol::Role> required, Simulator::Impl::MessagePlan& plan) {
   plan.slot = slot;
   plan.bound = roles.message(slot);
-  if (plan.bound == nullptr) return fmt::format("the binding has no {} message", protocol::to_string(slot));
+  if (plan.bound == nullptr) return unexpected(Error::bad_data(fmt::format("the binding has no {} message", protocol::to_string(slot))));
   const std::string& name = plan.bound->message->name;
   if (plan.bound->length == 0 || plan.bound->length > protocol::kMaxFdLength)
-    return fmt::format("{}: unsupported length {}", name, plan.bound->length);
+    return unexpected(Error::bad_data(fmt::format("{}: unsupported length {}", name, plan.bound->length)));
   for (protocol::Role role : required) {
-    if (!roles.bound(role)) return fmt::format("{}: role {} is not bound", name, protocol::to_string(role));
+    if (!roles.bound(role)) return unexpected(Error::bad_data(fmt::format("{}: role {} is not bound", name, protocol::to_string(role))));
   }
   plan.e2e.config = plan.bound->e2e;
   plan.e2e.crc_byte = plan.bound->e2e.checksum.byte;
@@ -610,47 +612,46 @@ std::string bind_plan(const protocol::ResolvedRoles& roles, protocol::MessageSlo
 }
 
 // Faults that need an E2E field the message does not have.
-std::string check_faults(const SimulatorConfig& c, const Simulator::Impl::MessagePlan& sensor) {
+Result<void, Error> check_faults(const SimulatorConfig& c, const Simulator::Impl::MessagePlan& sensor) {
   for (const FaultSpec& f : c.faults) {
     if (f.kind == FaultKind::kBadCrc && !sensor.e2e.config.checksum.present())
-      return fmt::format("fault bad_crc: {} has no checksum", sensor.bound->message->name);
+      return unexpected(Error::usage(fmt::format("fault bad_crc: {} has no checksum", sensor.bound->message->name)));
     if (f.kind == FaultKind::kCounterGap && !sensor.e2e.config.counter.present())
-      return fmt::format("fault counter_gap: {} has no counter", sensor.bound->message->name);
+      return unexpected(Error::usage(fmt::format("fault counter_gap: {} has no counter", sensor.bound->message->name)));
   }
   return {};
 }
 
 }  // namespace
 
-Result<void, std::string> validate(const SimulatorConfig& config) {
-  if (std::string error = check_config(config); !error.empty()) return unexpected(std::move(error));
-  return {};
-}
+Result<void, Error> validate(const SimulatorConfig& config) { return check_config(config); }
 
-Result<Simulator, std::string> Simulator::create(const SimulatorConfig& config, dbc::Database db) {
+Result<Simulator, Error> Simulator::create(const SimulatorConfig& config, dbc::Database db) {
   auto binding = config::bind_default(dbc::adopt_dbc(std::move(db), "dbc"), config.sensor);
   if (!binding) return unexpected(binding.error());
   return create(config, std::move(binding.value()));
 }
 
-Result<Simulator, std::string> Simulator::create(const SimulatorConfig& config, config::Binding binding) {
+Result<Simulator, Error> Simulator::create(const SimulatorConfig& config, config::Binding binding) {
   if (auto valid = validate(config); !valid) return unexpected(valid.error());
   auto impl = std::make_unique<Impl>();
   impl->config = config;
   impl->config.epoch_ns = config.epoch_ns / kNsPerUs * kNsPerUs;
   impl->binding = std::move(binding);
   impl->roles = impl->binding.roles(config.sensor);
-  if (impl->roles == nullptr) return unexpected(fmt::format("the gateway configuration binds no sensor {}", config.sensor));
-  using protocol::Role;
-  if (std::string e = bind_plan(*impl->roles, protocol::MessageSlot::kSensorRaw, {Role::kRawX, Role::kRawY}, impl->sensor);
-      !e.empty())
-    return unexpected(std::move(e));
-  if (config.bench.mode != BenchMode::kNone) {
-    if (std::string e = bind_plan(*impl->roles, protocol::MessageSlot::kReference, {Role::kReferenceAngle}, impl->reference);
-        !e.empty())
-      return unexpected(std::move(e));
+  if (impl->roles == nullptr) {
+    return unexpected(Error::usage(fmt::format("the gateway configuration binds no sensor {}", config.sensor)));
   }
-  if (std::string e = check_faults(config, impl->sensor); !e.empty()) return unexpected(std::move(e));
+  using protocol::Role;
+  if (auto bound = bind_plan(*impl->roles, protocol::MessageSlot::kSensorRaw, {Role::kRawX, Role::kRawY}, impl->sensor);
+      !bound)
+    return unexpected(bound.error());
+  if (config.bench.mode != BenchMode::kNone) {
+    if (auto bound = bind_plan(*impl->roles, protocol::MessageSlot::kReference, {Role::kReferenceAngle}, impl->reference);
+        !bound)
+      return unexpected(bound.error());
+  }
+  if (auto applicable = check_faults(config, impl->sensor); !applicable) return unexpected(applicable.error());
 
   const std::uint64_t seed = config.seed;
   impl->noise_rng.seed(splitmix64(seed ^ 0x6E6F697365ull));    // "noise"

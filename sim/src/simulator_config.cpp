@@ -1,6 +1,8 @@
 // Simulator configuration: TOML file (toml++) and the --fault text syntax.
 
+#include <cerrno>
 #include <charconv>
+#include <cstring>
 #include <cstdlib>
 #include <cmath>
 #include <fstream>
@@ -33,10 +35,10 @@ bool parse_u32(std::string_view text, std::uint32_t& out) {
 
 }  // namespace
 
-Result<FaultSpec, std::string> parse_fault_spec(std::string_view text) {
+Result<FaultSpec, Error> parse_fault_spec(std::string_view text) {
   const std::string original(text);
   auto bad = [&](std::string_view why) {
-    return unexpected(fmt::format("bad fault '{}': {} (expected KIND@AT[:COUNT][/EVERY[*OCCURRENCES]])", original, why));
+    return unexpected(Error::usage(fmt::format("bad fault '{}': {} (expected KIND@AT[:COUNT][/EVERY[*OCCURRENCES]])", original, why)));
   };
   const auto at = text.find('@');
   if (at == std::string_view::npos) return bad("no '@'");
@@ -211,11 +213,11 @@ void read_faults(TomlReader& r, const toml::array& faults, std::vector<FaultSpec
 
 }  // namespace
 
-Result<SimulatorConfig, std::string> parse_simulator_config(std::string_view toml_text, const SimulatorConfig& base,
+Result<SimulatorConfig, Error> parse_simulator_config(std::string_view toml_text, const SimulatorConfig& base,
                                                             std::string_view source) {
   TomlReader r{std::string(source)};
   const auto root = r.parse(toml_text);
-  if (!root) return unexpected(*r.error());
+  if (!root) return unexpected(Error::bad_data(*r.error()));
   SimulatorConfig c = base;
   r.check_keys(*root, "top level", {"simulator", "sensor", "harmonic", "temperature", "drift", "motion", "bench", "fault"});
   if (const toml::table* t = r.table(*root, "simulator")) read_simulator(r, *t, c);
@@ -226,17 +228,17 @@ Result<SimulatorConfig, std::string> parse_simulator_config(std::string_view tom
   if (const toml::table* t = r.table(*root, "motion")) read_motion(r, *t, c.motion);
   if (const toml::table* t = r.table(*root, "bench")) read_bench(r, *t, c.bench);
   if (const toml::array* a = r.array_of_tables(*root, "fault")) read_faults(r, *a, c.faults);
-  if (!r.ok()) return unexpected(*r.error());
+  if (!r.ok()) return unexpected(Error::bad_data(*r.error()));
   return c;
 }
 
-Result<SimulatorConfig, std::string> load_simulator_config(const std::filesystem::path& path,
+Result<SimulatorConfig, Error> load_simulator_config(const std::filesystem::path& path,
                                                            const SimulatorConfig& base) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return unexpected(fmt::format("{}: cannot open", path.string()));
+  if (!in) return unexpected(Error::io(fmt::format("{}: cannot open: {}", path.string(), std::strerror(errno))));
   std::ostringstream text;
   text << in.rdbuf();
-  if (in.bad()) return unexpected(fmt::format("{}: read error", path.string()));
+  if (in.bad()) return unexpected(Error::io(fmt::format("{}: read error", path.string())));
   auto config = parse_simulator_config(text.str(), base, path.string());
   if (config && !config->dbc_path.empty() && std::filesystem::path(config->dbc_path).is_relative())
     config->dbc_path = (path.parent_path() / config->dbc_path).string();

@@ -51,7 +51,7 @@ class GatewayHarness {
  public:
   explicit GatewayHarness(config::GatewayConfig config, bool persist = true) : config_(std::move(config)) {
     auto dbc = dbc::load_dbc("", false);
-    EXPECT_TRUE(dbc) << (dbc ? "" : dbc.error());
+    EXPECT_TRUE(dbc) << (dbc ? "" : dbc.error().message);
     dbc_ = std::move(dbc.value());
     auto gw = gateway::Gateway::create(config_, [this](const std::string& m, bool) { log_.push_back(m); }, persist);
     if (!gw) {
@@ -188,9 +188,9 @@ class GatewayHarness {
 // A simulator on the shipped DBC.
 inline sim::Simulator make_simulator(const sim::SimulatorConfig& config) {
   auto db = sim::load_simulator_dbc("");
-  EXPECT_TRUE(db) << (db ? "" : db.error());
+  EXPECT_TRUE(db) << (db ? "" : db.error().message);
   auto simulator = sim::Simulator::create(config, std::move(db.value()));
-  EXPECT_TRUE(simulator) << (simulator ? "" : simulator.error());
+  EXPECT_TRUE(simulator) << (simulator ? "" : simulator.error().message);
   return std::move(simulator.value());
 }
 

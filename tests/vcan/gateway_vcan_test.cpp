@@ -277,7 +277,7 @@ class GatewayVcan : public anglegw::test::VcanTest {
 // A simulator configuration the CLI and the test agree on (written as TOML for --config).
 anglegw::sim::SimulatorConfig parse_sim(const std::string& toml) {
   auto parsed = anglegw::sim::parse_simulator_config(toml);
-  EXPECT_TRUE(parsed) << (parsed ? "" : parsed.error());
+  EXPECT_TRUE(parsed) << (parsed ? "" : parsed.error().message);
   return parsed.value();
 }
 

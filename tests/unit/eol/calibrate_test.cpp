@@ -30,14 +30,14 @@ const protocol::ResolvedRoles& roles() {
 
 sim::SimulatorConfig shipped_config(const std::string& name) {
   auto c = sim::load_simulator_config(test::source_dir() / "sim/configs" / name);
-  EXPECT_TRUE(c) << (c ? "" : c.error());
+  EXPECT_TRUE(c) << (c ? "" : c.error().message);
   return c.value();
 }
 
 EolLog simulate(const sim::SimulatorConfig& config) {
   auto db = sim::load_simulator_dbc("");
   auto sim = sim::Simulator::create(config, std::move(db.value()));
-  EXPECT_TRUE(sim) << (sim ? "" : sim.error());
+  EXPECT_TRUE(sim) << (sim ? "" : sim.error().message);
   EolCollector collector(roles());
   sim::SimFrame f;
   while (sim->next(f)) collector.add(f.frame);
@@ -92,7 +92,7 @@ void expect_params(const CalibrationSetResult& set, const calib::SensorParams& t
   }
 }
 
-Result<CalibrateResult, std::string> run(const EolLog& log, CalibMethod method) {
+Result<CalibrateResult, Error> run(const EolLog& log, CalibMethod method) {
   CalibrateOptions o;
   o.method = method;
   return calibrate(log, o);
@@ -114,7 +114,7 @@ TEST_P(CalibrateBench, EveryMethodRecoversTheParameters) {
     auto r = run(log, method);
     if (method == CalibMethod::kDft && !stepping) {
       ASSERT_FALSE(r);
-      EXPECT_NE(r.error().find("stepping bench"), std::string::npos) << r.error();
+      EXPECT_NE(r.error().message.find("stepping bench"), std::string::npos) << r.error();
       continue;
     }
     ASSERT_TRUE(r) << what << ": " << r.error();
@@ -159,9 +159,9 @@ TEST(Calibrate, DftSaysWhichPositionsAreMissing) {
   const EolLog log = simulate(config);
   auto r = run(log, CalibMethod::kDft);
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().find("missing"), std::string::npos) << r.error();
-  EXPECT_NE(r.error().find("36 expected"), std::string::npos) << r.error();
-  std::printf("message: %s\n", r.error().c_str());
+  EXPECT_NE(r.error().message.find("missing"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().message.find("36 expected"), std::string::npos) << r.error();
+  std::printf("message: %s\n", r.error().message.c_str());
   // nllsq still works on the partial turn (more than 180° covered).
   EXPECT_TRUE(run(log, CalibMethod::kNllsq));
 }
@@ -173,7 +173,7 @@ TEST(Calibrate, ReferenceMethodsNeedAReference) {
   const EolLog log = simulate(config);
   auto r = run(log, CalibMethod::kNllsq);
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().find("REF_ANGLE"), std::string::npos);
+  EXPECT_NE(r.error().message.find("REF_ANGLE"), std::string::npos);
   auto e = run(log, CalibMethod::kEllipse);
   ASSERT_TRUE(e) << e.error();
   EXPECT_FALSE(e->sets[0].residual_rms_deg.has_value());  // nothing to compare with

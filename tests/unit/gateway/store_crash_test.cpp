@@ -162,7 +162,7 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
   EXPECT_GE(distinct_angles.size(), 2u);
   // And the last store still starts a gateway.
   auto gateway = Gateway::create(crash_config(store), [](const std::string&, bool) {}, false);
-  EXPECT_TRUE(gateway) << (gateway ? "" : gateway.error());
+  EXPECT_TRUE(gateway) << (gateway ? "" : gateway.error().message);
 }
 
 }  // namespace

@@ -304,7 +304,7 @@ TEST(e2e_config, validate_rejects_bad_layouts) {
   c.checksum = {0, 1, 7};
   const auto r = validate(c);
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().find("8-bit"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().message.find("8-bit"), std::string::npos) << r.error();
 }
 
 // --- counter state machine ------------------------------------------------------------------

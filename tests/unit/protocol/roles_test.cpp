@@ -72,7 +72,7 @@ ResolvedRoles default_roles(int sensor = 1) {
 
 std::string resolve_error(const RoleMap& map, const std::vector<DbcSource>& sources) {
   auto r = ResolvedRoles::resolve(map, sources);
-  return r ? std::string("(resolved)") : r.error();
+  return r ? std::string("(resolved)") : r.error().message;
 }
 
 // Decodes one signal of `payload` by name with the dbc codec (independent of the role code).
@@ -740,7 +740,7 @@ TEST(roles, role_specs_switch_messages_and_reject_nonsense) {
 
   const auto conflict = apply_role_spec(map, "angle_valid", "SAS11.SAS_Stat");
   ASSERT_FALSE(conflict);
-  EXPECT_NE(conflict.error().find("already bound to message 'LWI_01'"), std::string::npos)
+  EXPECT_NE(conflict.error().message.find("already bound to message 'LWI_01'"), std::string::npos)
       << conflict.error();
 
   ASSERT_TRUE(apply_role_spec(map, "raw_x", "X_RAW gain=0.25 offset=-3 invert"));
@@ -765,7 +765,7 @@ TEST(roles, role_specs_switch_messages_and_reject_nonsense) {
     const auto r = apply_role_spec(fresh, key, spec);
     EXPECT_FALSE(r) << key << " = " << spec;
     if (!r) {
-      EXPECT_NE(r.error().find("roles." + key), std::string::npos) << r.error();
+      EXPECT_NE(r.error().message.find("roles." + key), std::string::npos) << r.error();
     }
   }
 }

@@ -41,7 +41,7 @@ dbc::Database shipped_db() {
 
 Simulator make(const SimulatorConfig& config) {
   auto sim = Simulator::create(config, shipped_db());
-  EXPECT_TRUE(sim.has_value()) << (sim ? "" : sim.error());
+  EXPECT_TRUE(sim.has_value()) << (sim ? "" : sim.error().message);
   return std::move(sim).value();
 }
 
@@ -583,7 +583,7 @@ TEST(SimulatorTest, RejectsInvalidConfigs) {
   for (const char* epoch : {"17170000000000000", "-1", "nan", "inf", "4000000001"}) {
     const auto parsed = parse_simulator_config(std::string("[simulator]\nepoch_s = ") + epoch + "\n");
     ASSERT_FALSE(parsed.has_value()) << epoch;
-    EXPECT_NE(parsed.error().find("epoch_s"), std::string::npos) << parsed.error();
+    EXPECT_NE(parsed.error().message.find("epoch_s"), std::string::npos) << parsed.error();
   }
   EXPECT_TRUE(parse_simulator_config("[simulator]\nepoch_s = 4000000000\n").has_value());
   // Found by gateway_config_fuzz: a dwell of 1e104 s overflowed the nanosecond conversion. Times
@@ -601,7 +601,7 @@ TEST(SimulatorTest, RejectsInvalidConfigs) {
   ASSERT_TRUE(db.has_value());
   auto sim = Simulator::create(c, std::move(db).value());
   ASSERT_FALSE(sim.has_value());
-  EXPECT_NE(sim.error().find("SENSOR_RAW"), std::string::npos);
+  EXPECT_NE(sim.error().message.find("SENSOR_RAW"), std::string::npos);
 }
 
 TEST(SimulatorTest, TomlConfigOverridesDefaults) {
@@ -684,7 +684,7 @@ every_s = 0.25
 TEST(SimulatorTest, ConfigIntegersMustBeIntegersThatFit) {
   const auto simulated = parse_simulator_config("[bench]\npositions = 3.1e66\n", {}, "sim.toml");
   ASSERT_FALSE(simulated);
-  EXPECT_EQ(simulated.error(), "sim.toml:2:13: 'positions' must be an integer");
+  EXPECT_EQ(simulated.error().message, "sim.toml:2:13: 'positions' must be an integer");
 }
 
 TEST(SimulatorTest, ShippedExampleConfigsLoadAndRun) {

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
+
 namespace anglegw::calib {
 
 inline constexpr int kMaxHarmonicOrder = 16;
@@ -87,6 +89,8 @@ struct CalibError {
   CalibStatus status = CalibStatus::kOk;
   std::string message;
 };
+// The project's error: kIo for kIoError (the file system refused), else kBadData.
+[[nodiscard]] Error to_error(const CalibError& error);
 
 // Checks that parameters are finite and physically possible (amplitudes > 0, |phases| <= 360°,
 // |Δφ| < 90°). Returns kOk or kInvalidInput / kDegenerate.

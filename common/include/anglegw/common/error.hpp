@@ -6,6 +6,7 @@
 //   Result<Config, Error> load(...) { ... return unexpected(Error::bad_data(path + ":3:7: ...")); }
 //   if (!loaded) return exit_code(loaded.error().kind);
 
+#include <ostream>
 #include <string>
 #include <utility>
 
@@ -27,6 +28,9 @@ struct Error {
   // The same error with `context: ` in front (which file, which sensor).
   [[nodiscard]] Error with_context(const std::string& context) const& { return {kind, context + ": " + message}; }
 };
+
+// "message" (the kind is for the exit code, not for people).
+inline std::ostream& operator<<(std::ostream& out, const Error& error) { return out << error.message; }
 
 // The process exit codes of the README: 0 success, 1 bad data, 2 usage, 3 I/O or system error.
 inline constexpr int kExitSuccess = 0;

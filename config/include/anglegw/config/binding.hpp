@@ -5,13 +5,14 @@
 // `simulate --gateway-config` all read and write frames through this binding, so an OEM layout
 // configured once is spoken by every command.
 //
-//   auto binding = config::bind(gateway_config);              // Result<Binding, std::string>
+//   auto binding = config::bind(gateway_config);              // Result<Binding, Error>
 //   const protocol::ResolvedRoles* roles = binding->roles(1);  // sensor 1, nullptr if not bound
 
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/config/gateway_config.hpp"
 #include "anglegw/dbc/loaded.hpp"
@@ -20,7 +21,7 @@
 namespace anglegw::config {
 
 // The role map of a sensor: the shipped defaults for its number, then the config's overrides.
-[[nodiscard]] Result<protocol::RoleMap, std::string> build_role_map(const SensorConfig& sensor);
+[[nodiscard]] Result<protocol::RoleMap, Error> build_role_map(const SensorConfig& sensor);
 
 struct SensorBinding {
   int number = 1;
@@ -38,8 +39,8 @@ struct Binding {
 
 // Loads and resolves every enabled sensor of `config`. Errors name the sensor and the key, e.g.
 //   "sensor 1: roles.raw_x: ...", "sensor 2: role raw_x: signal 'X' not found in ...".
-[[nodiscard]] Result<Binding, std::string> bind(const GatewayConfig& config);
+[[nodiscard]] Result<Binding, Error> bind(const GatewayConfig& config);
 // The default binding of one sensor on an already loaded database (tests, the simulator's --dbc).
-[[nodiscard]] Result<Binding, std::string> bind_default(std::unique_ptr<dbc::LoadedDbc> dbc, int sensor_number);
+[[nodiscard]] Result<Binding, Error> bind_default(std::unique_ptr<dbc::LoadedDbc> dbc, int sensor_number);
 
 }  // namespace anglegw::config

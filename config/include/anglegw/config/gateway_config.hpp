@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 
 namespace anglegw::config {
@@ -67,14 +68,10 @@ struct GatewayConfig {
   bool strict_dbc = false;
 };
 
-struct ConfigError {
-  std::string message;  // "file:line:col: message" where the TOML parser says where
-};
-
-// Parses a TOML file on top of `base` (keys not in the file keep base's values).
-[[nodiscard]] Result<GatewayConfig, ConfigError> load_config(const std::filesystem::path& path,
-                                                             const GatewayConfig& base = {});
-[[nodiscard]] Result<GatewayConfig, ConfigError> parse_config(std::string_view text, std::string_view name,
-                                                              const GatewayConfig& base = {});
+// Parses a TOML file on top of `base` (keys not in the file keep base's values). Errors: kIo when
+// the file cannot be read, else kBadData with "file:line:col: message".
+[[nodiscard]] Result<GatewayConfig, Error> load_config(const std::filesystem::path& path, const GatewayConfig& base = {});
+[[nodiscard]] Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_view name,
+                                                        const GatewayConfig& base = {});
 
 }  // namespace anglegw::config

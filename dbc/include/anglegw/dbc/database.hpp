@@ -22,6 +22,7 @@ struct ParseError {
   std::uint32_t line = 0;    // 1-based; 0 when the error concerns the whole file
   std::uint32_t column = 0;  // 1-based, in bytes
   std::string message;
+  bool io = false;  // the file could not be opened or read (else: what it says is wrong)
   [[nodiscard]] std::string to_string() const;  // "file:line:col: message"
 };
 using Diagnostic = ParseError;

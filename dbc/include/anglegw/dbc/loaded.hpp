@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/dbc/codec.hpp"
 #include "anglegw/dbc/database.hpp"
@@ -19,7 +20,8 @@ struct LoadedDbc {
 };
 
 // Loads `path` ("" = the embedded anglegw.dbc); the parser's warnings are appended to `warnings`.
-[[nodiscard]] Result<std::unique_ptr<LoadedDbc>, std::string> load_dbc(const std::string& path, bool strict,
+// Errors: kIo when the file cannot be read, kBadData when it does not parse.
+[[nodiscard]] Result<std::unique_ptr<LoadedDbc>, Error> load_dbc(const std::string& path, bool strict,
                                                                        std::vector<std::string>* warnings = nullptr);
 // Compiles an already parsed database.
 [[nodiscard]] std::unique_ptr<LoadedDbc> adopt_dbc(Database database, std::string name);

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <string_view>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/dbc/database.hpp"
 
@@ -26,6 +27,9 @@ struct ParseOptions {
   // Refuse inputs larger than this (bytes).
   std::size_t max_file_size = std::size_t{256} << 20;
 };
+
+// The project's error for a parse error: kIo when the file could not be read, else kBadData.
+[[nodiscard]] Error to_error(const ParseError& error);
 
 [[nodiscard]] Result<Database, ParseError> load_file(const std::filesystem::path& path,
                                                      const ParseOptions& options = {});

@@ -26,6 +26,7 @@
 #include "anglegw/calib/apply.hpp"
 #include "anglegw/calib/model.hpp"
 #include "anglegw/calib/store.hpp"
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/eol/pairing.hpp"
 
@@ -81,7 +82,7 @@ struct CalibrateResult {
   [[nodiscard]] const CalibrationSetResult& primary() const;
 };
 
-[[nodiscard]] Result<CalibrateResult, std::string> calibrate(const EolLog& log, const CalibrateOptions& options);
+[[nodiscard]] Result<CalibrateResult, Error> calibrate(const EolLog& log, const CalibrateOptions& options);
 
 // Group index per temperature (−1: left out). Edges given: bins between them; else clustering.
 [[nodiscard]] std::vector<int> temperature_groups(std::span<const double> temperatures_c,
@@ -95,7 +96,7 @@ struct CalibrateResult {
 // The store after merging `result` into `existing` (or a new one): EOL records within
 // `merge_tolerance_c` of a new set are replaced, the others kept; turn state, zero offset, online
 // state, radius band and harmonic switch are kept. Fails beyond kMaxTemperaturePoints records.
-[[nodiscard]] Result<calib::SensorCalibration, std::string> merge_calibration(
+[[nodiscard]] Result<calib::SensorCalibration, Error> merge_calibration(
     const std::optional<calib::SensorCalibration>& existing, const CalibrateResult& result, int sensor,
     const std::string& date_iso, double merge_tolerance_c = 5.0);
 

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/e2e.hpp"
 #include "anglegw/protocol/frame.hpp"
@@ -82,7 +83,7 @@ class EolCollector {
 };
 
 // Reads a candump log ('-' = stdin) through an EolCollector; malformed lines are skipped and counted.
-[[nodiscard]] Result<EolLog, std::string> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles);
+[[nodiscard]] Result<EolLog, Error> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles);
 
 enum class BenchKind : std::uint8_t { kAuto, kStepping, kContinuous };
 [[nodiscard]] const char* to_string(BenchKind kind) noexcept;  // "auto", "stepping", "continuous"

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "anglegw/calib/store.hpp"
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/eol/calibrate.hpp"
 #include "anglegw/eol/pairing.hpp"
@@ -59,7 +60,7 @@ struct ReportTables {
 [[nodiscard]] std::string render_html(const ReportTables& tables, const std::vector<ReportFigure>& figures);
 }  // namespace detail
 
-[[nodiscard]] Result<Report, std::string> make_report(const EolLog& log, const ReportInput& input);
+[[nodiscard]] Result<Report, Error> make_report(const EolLog& log, const ReportInput& input);
 
 // Amplitudes (same unit as `error`) of the harmonic orders 1..max_order of error(angle), from 1° bin means.
 [[nodiscard]] std::vector<double> error_spectrum(const std::vector<double>& angle_deg, const std::vector<double>& error,

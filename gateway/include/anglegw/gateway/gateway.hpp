@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/config/binding.hpp"
 #include "anglegw/config/gateway_config.hpp"
@@ -33,7 +34,7 @@ class Gateway {
 
   // Loads the DBCs and calibration stores and builds the pipelines. `persist` false: never write
   // the stores (replay runs that must not touch a bench's store).
-  [[nodiscard]] static Result<std::unique_ptr<Gateway>, std::string> create(const config::GatewayConfig& config,
+  [[nodiscard]] static Result<std::unique_ptr<Gateway>, Error> create(const config::GatewayConfig& config,
                                                                             LogFunction log, bool persist = true);
   ~Gateway();
 
@@ -49,7 +50,7 @@ class Gateway {
   void flush_stores();
   // SIGHUP: rebuilds the pipelines from a new config and the stores, keeping their runtime state.
   // On failure the running gateway is unchanged and the error is returned.
-  [[nodiscard]] Result<void, std::string> reload(const config::GatewayConfig& config);
+  [[nodiscard]] Result<void, Error> reload(const config::GatewayConfig& config);
 
   void set_bus_state(BusStateValue state) noexcept;
   void add_dropped(std::size_t sensor_index, std::uint64_t frames) noexcept;
@@ -67,7 +68,7 @@ class Gateway {
  private:
   Gateway() = default;
   struct Build;
-  [[nodiscard]] static Result<Build, std::string> build(const config::GatewayConfig& config, const LogFunction& log);
+  [[nodiscard]] static Result<Build, Error> build(const config::GatewayConfig& config, const LogFunction& log);
   static bool save_pipeline(void* context, const SensorPipeline& pipeline);
 
   config::GatewayConfig config_;

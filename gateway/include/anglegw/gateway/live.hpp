@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/gateway.hpp"
@@ -15,7 +16,7 @@ namespace anglegw::gateway {
 struct LiveOptions {
   double stats_interval_s = 0.0;  // > 0: one JSON line of counters per interval on stdout
   // SIGHUP: produces the new configuration (file + the command line's overrides).
-  std::function<Result<config::GatewayConfig, std::string>()> reload_config;
+  std::function<Result<config::GatewayConfig, Error>()> reload_config;
   // For tests and `--duration`: stop after this many seconds (0: run until a signal).
   double duration_s = 0.0;
 };
@@ -29,6 +30,6 @@ struct LiveSummary {
 
 // Runs until SIGTERM/SIGINT (or the duration); returns an error for start-up failures
 // (interface missing, sockets) — I/O trouble while running is logged and survived.
-[[nodiscard]] Result<LiveSummary, std::string> run_live(Gateway& gateway, const LiveOptions& options);
+[[nodiscard]] Result<LiveSummary, Error> run_live(Gateway& gateway, const LiveOptions& options);
 
 }  // namespace anglegw::gateway

@@ -20,6 +20,7 @@
 #include "anglegw/calib/apply.hpp"
 #include "anglegw/calib/online.hpp"
 #include "anglegw/calib/store.hpp"
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/rate_estimator.hpp"
@@ -94,7 +95,7 @@ class SensorPipeline {
  public:
   // `roles` must outlive the pipeline. `stored`: the sensor's calibration store content (EOL sets,
   // online state, zero, turn state), or nullopt when there is none yet.
-  [[nodiscard]] static Result<SensorPipeline, std::string> create(const config::SensorConfig& config,
+  [[nodiscard]] static Result<SensorPipeline, Error> create(const config::SensorConfig& config,
                                                                   const protocol::ResolvedRoles& roles,
                                                                   const std::optional<calib::SensorCalibration>& stored);
 

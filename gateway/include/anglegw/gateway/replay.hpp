@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/gateway/gateway.hpp"
 
@@ -26,6 +27,6 @@ struct ReplaySummary {
   std::vector<std::string> first_errors;    // "file:line: reason" of the first malformed lines
 };
 
-[[nodiscard]] Result<ReplaySummary, std::string> run_replay(Gateway& gateway, const ReplayOptions& options);
+[[nodiscard]] Result<ReplaySummary, Error> run_replay(Gateway& gateway, const ReplayOptions& options);
 
 }  // namespace anglegw::gateway

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/frame.hpp"
 
@@ -81,6 +82,8 @@ struct CandumpFileError {
   std::size_t line = 0;  // 0 for I/O errors
   bool io = false;
 };
+// The project's error: kIo for I/O errors, else kBadData.
+[[nodiscard]] Error to_error(const CandumpFileError& error);
 
 class CandumpReader {
  public:

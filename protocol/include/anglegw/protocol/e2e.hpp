@@ -36,6 +36,7 @@
 #include <string>
 #include <string_view>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/frame.hpp"
 
@@ -106,7 +107,7 @@ struct E2eConfig {
 // Start-up check of a configuration: fields inside the length, checksum width fits the
 // algorithm (8 bits for the CRC and XOR ones, a nibble for kHyundaiSas11), counter 1-8 bits,
 // no overlap of checksum and counter, max_delta within the counter's range, custom set when used.
-[[nodiscard]] Result<void, std::string> validate(const E2eConfig& config);
+[[nodiscard]] Result<void, Error> validate(const E2eConfig& config);
 
 // The function-table entry of an algorithm (nullptr for kNone, config.custom for kCustom).
 [[nodiscard]] ChecksumFunction checksum_function(const E2eConfig& config) noexcept;

@@ -41,6 +41,7 @@
 #include <string_view>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/dbc/codec.hpp"
 #include "anglegw/dbc/database.hpp"
@@ -206,12 +207,12 @@ void clear_slot_roles(RoleMap& map, MessageSlot slot);
 // Naming a MESSAGE different from the slot's default switches the slot to it: the slot's default
 // role bindings, counter and checksum are dropped (and its E2E algorithm, unless configured), so
 // only what the configuration binds remains. Two different messages for one slot is an error.
-[[nodiscard]] Result<void, std::string> apply_role_spec(RoleMap& map, std::string_view key,
+[[nodiscard]] Result<void, Error> apply_role_spec(RoleMap& map, std::string_view key,
                                                         std::string_view spec);
 // key = a slot name (or the slot's message name); spec = "ALGORITHM [data_id=N]
 // [data_id_list=N,N,...] [max_delta=N] [timeout_ms=X] [no_data_id]", numbers decimal or 0x-hex;
 // data_id alone fills the 16-entry list for autosar_p2.
-[[nodiscard]] Result<void, std::string> apply_e2e_spec(RoleMap& map, std::string_view key,
+[[nodiscard]] Result<void, Error> apply_e2e_spec(RoleMap& map, std::string_view key,
                                                        std::string_view spec);
 // The distinct non-empty MessageRoleConfig::dbc names of used slots (the DBCs to load beside the default).
 [[nodiscard]] std::vector<std::string> referenced_dbcs(const RoleMap& map);
@@ -354,7 +355,7 @@ class ResolvedRoles {
   // existing message, every bound role an existing signal of its slot's message; counter and
   // checksum must fit the E2E algorithm (validate()). Errors read like
   //   "role raw_x: signal 'X_RAW' not found in message 'SENSOR_RAW' of dbc 'anglegw.dbc'".
-  [[nodiscard]] static Result<ResolvedRoles, std::string> resolve(const RoleMap& map,
+  [[nodiscard]] static Result<ResolvedRoles, Error> resolve(const RoleMap& map,
                                                                   std::span<const DbcSource> sources);
 
   // nullptr when the slot is not used.

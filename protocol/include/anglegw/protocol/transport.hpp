@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/bus_state.hpp"
 #include "anglegw/protocol/can_filter.hpp"
@@ -58,6 +59,9 @@ struct TransportError {
   int errno_value = 0;       // 0 when not from a system call
   std::string message;       // "vcan0: bind: No such device" (built on error paths only)
 };
+// The project's error: kUsage for bad options (an invalid interface name), kBadData for a frame
+// that cannot be sent, kIo for what the system refused.
+[[nodiscard]] Error to_error(const TransportError& error);
 
 enum class LinkState : std::uint8_t {
   kUp,

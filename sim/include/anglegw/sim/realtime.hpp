@@ -7,6 +7,7 @@
 #include <functional>
 #include <string>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/sim/simulator.hpp"
 
@@ -20,7 +21,7 @@ struct RealtimeStats {
 
 // Sends the simulator's frames to `iface` in real time until it ends or `stop` is set (by a
 // signal handler). `observe` sees each frame as it is queued (logs, truth rows).
-[[nodiscard]] Result<RealtimeStats, std::string> send_in_real_time(Simulator& simulator, const std::string& iface,
+[[nodiscard]] Result<RealtimeStats, Error> send_in_real_time(Simulator& simulator, const std::string& iface,
                                                                    const std::function<void(const SimFrame&)>& observe,
                                                                    const volatile std::sig_atomic_t& stop);
 

@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "anglegw/calib/model.hpp"
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/config/binding.hpp"
 #include "anglegw/dbc/database.hpp"
@@ -166,7 +167,7 @@ struct FaultSpec {
   std::uint32_t occurrences = 1;  // with every_s > 0: how many times (0: until the end)
 };
 // "KIND@AT[:COUNT][/EVERY[*OCCURRENCES]]", e.g. "bad_crc@1.5", "dropped@2:3", "repeated@1/0.5*4".
-[[nodiscard]] Result<FaultSpec, std::string> parse_fault_spec(std::string_view text);
+[[nodiscard]] Result<FaultSpec, Error> parse_fault_spec(std::string_view text);
 
 // SENSOR_STATUS values of the shipped DBC.
 enum SensorStatus : std::uint8_t {
@@ -195,16 +196,16 @@ struct SimulatorConfig {
 };
 
 // Checks every value of a configuration (Simulator::create does too): the error names the key.
-[[nodiscard]] Result<void, std::string> validate(const SimulatorConfig& config);
+[[nodiscard]] Result<void, Error> validate(const SimulatorConfig& config);
 
 // Reads a TOML config (every key optional; see sim/configs/simulate-*.toml) on top of `base`.
-[[nodiscard]] Result<SimulatorConfig, std::string> parse_simulator_config(std::string_view toml_text,
+[[nodiscard]] Result<SimulatorConfig, Error> parse_simulator_config(std::string_view toml_text,
                                                                           const SimulatorConfig& base = {},
                                                                           std::string_view source = "<string>");
-[[nodiscard]] Result<SimulatorConfig, std::string> load_simulator_config(const std::filesystem::path& path,
+[[nodiscard]] Result<SimulatorConfig, Error> load_simulator_config(const std::filesystem::path& path,
                                                                          const SimulatorConfig& base = {});
 // Loads `path`, or the embedded anglegw.dbc when empty.
-[[nodiscard]] Result<dbc::Database, std::string> load_simulator_dbc(const std::filesystem::path& path);
+[[nodiscard]] Result<dbc::Database, Error> load_simulator_dbc(const std::filesystem::path& path);
 
 // ---------------------------------------------------------------------------------------------
 // Output
@@ -258,11 +259,11 @@ struct E2eBinding {
 class Simulator {
  public:
   // Validates `config` and binds the shipped layout of sensor `config.sensor` on `db` (kept inside).
-  [[nodiscard]] static Result<Simulator, std::string> create(const SimulatorConfig& config, dbc::Database db);
+  [[nodiscard]] static Result<Simulator, Error> create(const SimulatorConfig& config, dbc::Database db);
   // Validates `config` and writes sensor `config.sensor` of `binding` (kept inside): its sensor
   // input message (raw_x, raw_y, temperature, sensor_status) and, with a bench, its reference
   // message (reference_angle, reference_in_position).
-  [[nodiscard]] static Result<Simulator, std::string> create(const SimulatorConfig& config, config::Binding binding);
+  [[nodiscard]] static Result<Simulator, Error> create(const SimulatorConfig& config, config::Binding binding);
 
   Simulator(Simulator&&) noexcept;
   Simulator& operator=(Simulator&&) noexcept;
