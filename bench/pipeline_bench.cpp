@@ -9,7 +9,7 @@
 //
 // BM_RolesReadSensorRaw and BM_RolesEncodeAngleOut time the role layer's part of process() alone
 // (the four reads of SENSOR_RAW; ANGLE_OUT's nine writes and its seal, role by role and through
-// ResolvedRoles::Composer as emit_angle() does).
+// ResolvedRoles::FrameWriter as emit_angle() does).
 //
 // Input: 4000 simulator frames (shipped DBC, 1 kHz, a ±1.5-turn sine sweep with a 4 s period: one
 // whole period, so each lap ends where the next begins, and a multiple of 16 counter values),
@@ -283,8 +283,8 @@ void encode_angle_out_values(Write&& write, double angle, std::uint32_t flags) {
   write(Role::kTurnUnknown, false);
 }
 
-// arg: 0 role by role through ResolvedRoles::write(), 1 through ResolvedRoles::Composer (as
-// emit_angle() does).
+// arg: 0 role by role through ResolvedRoles::write(), 1 through ResolvedRoles::FrameWriter (as
+// emit_angle() does; the argument keeps its first name, "composer", so runs compare across commits).
 void BM_RolesEncodeAngleOut(benchmark::State& state) {
   const bool compose = state.range(0) != 0;
   const protocol::ResolvedRoles& roles = *shipped_roles().roles;
@@ -299,7 +299,7 @@ void BM_RolesEncodeAngleOut(benchmark::State& state) {
     roles.prepare(protocol::MessageSlot::kAngleOut, frame);
     const auto payload = frame.payload();
     if (compose) {
-      protocol::ResolvedRoles::Composer composer(roles, payload);
+      protocol::ResolvedRoles::FrameWriter composer(roles, protocol::MessageSlot::kAngleOut, payload);
       encode_angle_out_values([&](protocol::Role role, double value) { composer.write(role, value); }, angle, flags);
       composer.finish();
     } else {

@@ -34,12 +34,8 @@ enum Conversion : std::uint8_t {
 
 constexpr std::size_t kBufferSize = 80;
 
-inline std::uint64_t load_le64(const std::uint8_t* p) {
-  std::uint64_t v;
-  std::memcpy(&v, p, 8);
-  if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap64(v);
-  return v;
-}
+using detail::load_le64;
+using detail::store_le64;
 inline std::uint64_t load_be64(const std::uint8_t* p) {
   std::uint64_t v;
   std::memcpy(&v, p, 8);
@@ -51,10 +47,6 @@ inline std::uint64_t load_le_partial(const std::uint8_t* p, std::size_t size) {
   alignas(8) std::uint8_t bytes[8] = {};
   if (size) std::memcpy(bytes, p, size);
   return load_le64(bytes);
-}
-inline void store_le64(std::uint8_t* p, std::uint64_t v) {
-  if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap64(v);
-  std::memcpy(p, &v, 8);
 }
 inline void store_be64(std::uint8_t* p, std::uint64_t v) {
   if constexpr (std::endian::native == std::endian::little) v = __builtin_bswap64(v);
@@ -228,6 +220,19 @@ Int128 divide_half_even(Int128 num, Int128 den) {
   return q;
 }
 
+// How read_double() may compute a signal inline: from the sign-extended raw value as an int64, as
+// one double multiply and add, with the very value decode gives. The raw value fits an int64
+// (signed, or unsigned of at most 63 bits); integer scaling is exact in doubles within 2^53.
+std::uint8_t double_read_kind(const SignalPlan& p, const Signal& s) {
+  if (p.wide || s.is_float() || (!s.is_signed && s.length >= 64)) return 0;
+  if (p.conversion == kIdentity) return 1;
+  if (p.conversion == kDoubleLinear) return 2;
+  if (p.conversion == kIntLinear && std::ldexp(std::fabs(s.factor), static_cast<int>(s.length)) + std::fabs(s.offset) <= 0x1p53) {
+    return 2;
+  }
+  return 0;
+}
+
 std::uint64_t raw_from_int128(Int128 v) { return static_cast<std::uint64_t>(static_cast<Uint128>(v)); }
 
 // The common cases of MessageCodec::to_raw, inline: the same floating-point operations as the
@@ -290,19 +295,6 @@ std::uint64_t raw_from_int128(Int128 v) { return static_cast<std::uint64_t>(stat
   if (copy) std::memcpy(buffer, payload.data(), copy);
   insert(p, buffer, raw);
   if (copy) std::memcpy(payload.data(), buffer, copy);
-}
-
-// insert() for a single_word_ message, in a register: `word` holds payload bytes 0-7 as a
-// little-endian number, in which a Motorola signal's bits are the byte swap of its big-endian
-// placement. Later signals overwrite overlapping bits, as insert() does.
-inline std::uint64_t insert_into_word(const SignalPlan& p, std::uint64_t word, std::uint64_t raw) {
-  std::uint64_t field = p.mask << p.rshift;
-  std::uint64_t bits = (raw & p.mask) << p.rshift;
-  if (p.big_endian) {
-    field = __builtin_bswap64(field);
-    bits = __builtin_bswap64(bits);
-  }
-  return (word & ~field) | bits;
 }
 
 // Writes the first `length` (<= 8) bytes of a single_word_ frame.
@@ -434,6 +426,28 @@ DecodedSignal MessageCodec::decode_signal(std::span<const std::uint8_t> payload,
   return converted(p, extract(p, payload.data()));
 }
 
+bool MessageCodec::read_double_general(std::size_t index, std::span<const std::uint8_t> payload,
+                                       double& value) const noexcept {
+  if (index >= plans_.size()) return false;
+  const DecodedSignal d = decode_signal(payload, index);
+  if (!d.present) return false;
+  value = d.physical.as_double();
+  return true;
+}
+
+bool MessageCodec::insert_raw_general(std::size_t index, std::uint64_t raw_bits,
+                                      std::span<std::uint8_t> payload) const noexcept {
+  if (index >= plans_.size()) return false;
+  const SignalPlan& p = plans_[index];
+  if (p.end > payload.size()) return false;
+  if (payload.size() >= fast_length_) {
+    insert(p, payload.data(), raw_bits);
+  } else {
+    insert_into_short_payload(p, payload, raw_bits);
+  }
+  return true;
+}
+
 EncodeResult MessageCodec::to_raw(std::size_t index, const EncodeValue& in, std::uint64_t& raw_bits,
                                   const EncodeOptions& options) const noexcept {
   if (index >= plans_.size()) return {EncodeStatus::kMissingSignal, static_cast<std::int32_t>(index)};
@@ -544,7 +558,7 @@ EncodeResult MessageCodec::encode(std::span<const EncodeValue> in, std::span<std
     const SignalPlan& p = plans_[i];
     std::uint64_t raw;
     if (!fast_to_raw(p, in[i], options, raw)) return encode_general(in, payload, options);
-    word = insert_into_word(p, word, raw);
+    word = insert_into_word(i, word, raw);
   }
   store_word(payload, length, word);
   return {};
@@ -567,7 +581,7 @@ EncodeResult MessageCodec::encode_general(std::span<const EncodeValue> in, std::
       std::uint64_t raw = 0;
       const EncodeResult r = raw_of(i, i < in.size() ? in[i] : unset, raw);
       if (!r.ok()) return r;
-      word = insert_into_word(plans_[i], word, raw);
+      word = insert_into_word(i, word, raw);
     }
     store_word(payload, length, word);
     return {};
@@ -717,6 +731,7 @@ Codec::Codec(const Database& db) {
         if (p.conversion == kIdentity) p.fast = 1;
         else if (p.conversion == kDoubleLinear && (s.is_signed || s.length < 64)) p.fast = 2;
       }
+      p.double_read = double_read_kind(p, s);
       p.has_range = s.has_range();
       p.phys_min = s.minimum;
       p.phys_max = s.maximum;

@@ -350,7 +350,7 @@ void SensorPipeline::emit_angle(std::int64_t now_ns, OutputBuffer& out) noexcept
   turn_reset_unpublished_ = false;
   bool valid = have_valid_ && last_sample_valid_ && !turn_unknown && !stale_now;
   const auto payload = frame.payload();
-  protocol::ResolvedRoles::Composer composer(*roles_, payload);
+  protocol::ResolvedRoles::FrameWriter composer(*roles_, MessageSlot::kAngleOut, payload);
   angle_saturated_ = composer.write(Role::kAngle, have_valid_ ? last_angle_deg_ : 0.0) ==
                      protocol::WriteStatus::kSaturated;
   if (angle_saturated_) {

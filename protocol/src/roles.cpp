@@ -214,9 +214,9 @@ inline double signal_value_of(const BoundRole& b, double value) {
   return b.gain == 1.0 && b.offset == 0.0 ? signed_value : (signed_value - b.offset) / b.gain;
 }
 
-// The raw bits a compiled direct or magnitude binding writes for `value` (kOk or kSaturated), or
-// why there are none. The caller has checked that the role is bound and compiled.
-inline WriteStatus compiled_field_raw_bits(const BoundRole& b, const BoundMessage& m, double value,
+// The raw bits a one-signal (direct or magnitude) binding writes for `value` (kOk or kSaturated), or
+// why there are none. The caller has checked that the role is bound and one signal.
+inline WriteStatus single_signal_raw_bits(const BoundRole& b, const BoundMessage& m, double value,
                                            std::uint64_t& raw_bits) {
   const double v = signal_value_of(b, value);
   return codec_raw_of(m, static_cast<std::size_t>(b.signal), b.kind == BindingKind::kMagnitude ? std::fabs(v) : v,
@@ -638,128 +638,39 @@ Result<ResolvedRoles, Error> ResolvedRoles::resolve(const RoleMap& map,
       return index >= 0 && m.message->signals[static_cast<std::size_t>(index)].multiplexer >= 0;
     };
     out.multiplexed_[static_cast<std::size_t>(r.role)] = in_branch(b.signal) || in_branch(b.aux);
-    out.compile_field_plan(r.role);
+    out.resolve_access(r.role);
   }
   return out;
 }
 
-void ResolvedRoles::compile_field_plan(Role r) noexcept {
-  detail::FieldPlan& plan = plans_[static_cast<std::size_t>(r)];
-  plan = detail::FieldPlan{};
+void ResolvedRoles::resolve_access(Role r) noexcept {
+  detail::RoleAccess& access = access_[static_cast<std::size_t>(r)];
+  access = detail::RoleAccess{};
   const BoundRole& b = role(r);
   const BoundMessage* m = message(b.slot);
   if (!b.bound() || m == nullptr || (b.kind != BindingKind::kDirect && b.kind != BindingKind::kMagnitude)) {
     return;
   }
-  const auto index = static_cast<std::size_t>(b.signal);
-  const dbc::Signal& signal = m->message->signals[index];
-  const std::size_t length = m->length;
-  const std::uint32_t first = signal.first_byte();
-  const std::uint32_t last = signal.last_byte();
-  if (signal.is_float() || signal.length == 0 || signal.length > 52 || last >= length || last - first >= 8) {
-    return;
-  }
-  detail::FieldPlan f;
-  f.big_endian = signal.byte_order == dbc::ByteOrder::kBigEndian;
-  f.is_signed = signal.is_signed;
-  f.length = static_cast<std::uint8_t>(signal.length);
-  f.mask = (std::uint64_t{1} << signal.length) - 1;
-  f.end = static_cast<std::uint8_t>(last + 1);
-  // The window stays inside the message and holds the signal's bytes.
-  f.window = static_cast<std::uint8_t>(length >= 8 ? std::min<std::size_t>(first, length - 8) : 0);
-  f.window_bytes = static_cast<std::uint8_t>(std::min<std::size_t>(8, length - f.window));
-  // DBC bit numbering: Intel start bit = the LSB; Motorola start bit = the MSB, counting down
-  // within a byte, then on into the next byte (contiguous in the big-endian window word).
-  const int start = static_cast<int>(signal.start_bit);
-  const int shift = f.big_endian ? 8 * (7 - (start / 8 - f.window)) + start % 8 - (f.length - 1)
-                                 : start - 8 * f.window;
-  if (shift < 0 || shift + f.length > 64) {
-    return;
-  }
-  f.shift = static_cast<std::uint8_t>(shift);
-  f.identity = signal.factor == 1.0 && signal.offset == 0.0;
-  f.factor = signal.factor;
-  f.offset = signal.offset;
-  // Integral scaling: the codec's exact integer result equals the double one while it stays
-  // within 2^53.
-  if (!f.identity && signal.integral_scaling() &&
-      std::ldexp(std::fabs(signal.factor), signal.length) + std::fabs(signal.offset) > 0x1p53) {
-    return;
-  }
-
-  // Reads: the codec and the plan agree on the all-zero, every single-bit and the all-one payload.
-  // Both extract raw values by a fixed map of payload bits, so the raw value agrees for every
-  // payload; the physical value is the codec's formula on it (and is compared here too).
-  using Payload = std::array<std::uint8_t, kMaxFdLength>;
-  const auto agrees = [&](const Payload& p) {
-    const auto bytes = std::span(p).first(length);
-    const dbc::DecodedSignal d = m->codec->decode_signal(bytes, index);
-    const std::int64_t codec_raw =
-        d.raw.kind == dbc::Value::Kind::kUint ? static_cast<std::int64_t>(d.raw.u) : d.raw.i;
-    return d.present && d.raw.kind != dbc::Value::Kind::kDouble && codec_raw == detail::plan_raw(f, bytes) &&
-           d.physical.as_double() == detail::plan_physical(f, bytes);
-  };
-  Payload probe{};
-  if (!agrees(probe)) {
-    return;
-  }
-  for (std::size_t bit = 0; bit < 8 * length; ++bit) {
-    probe[bit / 8] = static_cast<std::uint8_t>(1u << (bit % 8));
-    if (!agrees(probe)) {
-      return;
-    }
-    probe[bit / 8] = 0;
-  }
-  probe.fill(0xFF);
-  if (!agrees(probe)) {
-    return;
-  }
-  // Writes: the codec's store of raw bits and the plan's agree for each single raw bit into an
-  // all-zero payload (where each bit goes) and each single cleared bit into an all-one payload
-  // (which bits are cleared). Both are masked stores, so this covers every value and payload.
-  dbc::EncodeOptions raw_bits_as_given;
-  raw_bits_as_given.range = dbc::RangePolicy::kWrap;
-  raw_bits_as_given.check_physical_range = false;
-  for (unsigned bit = 0; bit < f.length; ++bit) {
-    for (const bool onto_ones : {false, true}) {
-      Payload by_codec{};
-      if (onto_ones) by_codec.fill(0xFF);
-      Payload by_plan = by_codec;
-      const std::uint64_t raw_bits = onto_ones ? f.mask & ~(std::uint64_t{1} << bit) : std::uint64_t{1} << bit;
-      const auto written = m->codec->encode_signal(index, dbc::EncodeValue::raw(dbc::Value::from_uint(raw_bits)),
-                                                   std::span(by_codec).first(length), raw_bits_as_given);
-      detail::plan_insert(f, std::span(by_plan).first(length), raw_bits);
-      if (!written.ok() || by_codec != by_plan) {
-        return;
-      }
-    }
-  }
+  detail::RoleAccess a;
+  a.codec = m->codec;
+  a.signal = static_cast<std::uint32_t>(b.signal);
+  a.read_inline = !multiplexed_[static_cast<std::size_t>(r)];
+  a.flag = b.flag;
+  a.invert = b.invert;
+  a.message_length = m->length;
+  a.gain = b.gain;
+  a.offset = b.offset;
   if (b.flag) {
-    // The codec's write of 0 and 1 (strict, else clamped), kept with its status; the plan must
-    // reproduce it on the start values.
+    // The codec's raw bits of 0 and 1, with the status a write of them has.
     for (std::size_t value = 0; value < 2; ++value) {
-      const auto status = codec_raw_of(*m, index, static_cast<double>(value), f.flag_raw[value]);
+      const WriteStatus status = codec_raw_of(*m, a.signal, static_cast<double>(value), a.flag_raw[value]);
       if (status != WriteStatus::kOk && status != WriteStatus::kSaturated) {
         return;
       }
-      f.flag_status[value] = status;
-      Payload by_codec = m->start_payload;
-      Payload by_plan = m->start_payload;
-      put(*m, b.signal, static_cast<double>(value), std::span(by_codec).first(length));
-      detail::plan_insert(f, std::span(by_plan).first(length), f.flag_raw[value]);
-      if (by_codec != by_plan) {
-        return;
-      }
+      a.flag_status[value] = status;
     }
   }
-  f.flag = b.flag;
-  f.invert = b.invert;
-  f.unmultiplexed = !multiplexed_[static_cast<std::size_t>(r)];
-  f.message_length = m->length;
-  f.gain = b.gain;
-  f.binding_offset = b.offset;
-  f.usable = true;
-  plan = f;
+  access = a;
 }
 
 const BoundMessage* ResolvedRoles::message(MessageSlot slot) const noexcept {
@@ -782,12 +693,8 @@ std::optional<double> ResolvedRoles::read_general(Role r, std::span<const std::u
   if (!b.bound() || m == nullptr) {
     return std::nullopt;
   }
-  // Compiled roles come here only for a payload too short to hold the signal: nullopt then, as
-  // from the codec.
-  const auto i = static_cast<std::size_t>(r);
-  const auto primary = plans_[i].readable() && payload.size() < plans_[i].end ? std::nullopt
-                       : multiplexed_[i] ? physical(*m, b.signal, payload)
-                                         : unmultiplexed_physical(*m, b.signal, payload);
+  const auto primary = multiplexed_[static_cast<std::size_t>(r)] ? physical(*m, b.signal, payload)
+                                                                 : unmultiplexed_physical(*m, b.signal, payload);
   if (!primary) {
     return std::nullopt;
   }
@@ -838,36 +745,42 @@ bool ResolvedRoles::prepare(MessageSlot slot, Frame& frame) const noexcept {
   return true;
 }
 
-WriteStatus ResolvedRoles::compiled_raw_bits(Role r, double value, std::uint64_t& raw_bits) const noexcept {
+WriteStatus ResolvedRoles::raw_bits_of(Role r, double value, std::uint64_t& raw_bits) const noexcept {
   const BoundRole& b = role(r);
   const BoundMessage* m = message(b.slot);
-  if (!b.bound() || m == nullptr || b.flag || !plans_[static_cast<std::size_t>(r)].usable) {
+  if (!b.bound() || m == nullptr || b.flag || access_[static_cast<std::size_t>(r)].codec == nullptr) {
     return WriteStatus::kUnbound;
   }
-  return compiled_field_raw_bits(b, *m, value, raw_bits);
+  return single_signal_raw_bits(b, *m, value, raw_bits);
 }
 
-ResolvedRoles::Composer::Composer(const ResolvedRoles& roles, std::span<std::uint8_t> payload) noexcept
-    : roles_(roles), payload_(payload), held_(payload.size() == 8 && std::endian::native == std::endian::little) {
-  if (held_) std::memcpy(&word_, payload_.data(), 8);
+ResolvedRoles::FrameWriter::FrameWriter(const ResolvedRoles& roles, MessageSlot slot,
+                                        std::span<std::uint8_t> payload) noexcept
+    : roles_(roles), payload_(payload) {
+  const BoundMessage* m = roles.message(slot);
+  codec_ = m != nullptr ? m->codec : nullptr;
+  held_ = codec_ != nullptr && codec_->single_word() && payload.size() == 8;
+  if (held_) word_ = dbc::detail::load_le64(payload_.data());
 }
 
-WriteStatus ResolvedRoles::Composer::write_field(Role r, double value) noexcept {
-  const detail::FieldPlan& plan = roles_.plans_[static_cast<std::size_t>(r)];
-  if (!plan.flag && held(plan) && std::isfinite(value)) {
+WriteStatus ResolvedRoles::FrameWriter::write_value(Role r, double value) noexcept {
+  const detail::RoleAccess& a = roles_.access_[static_cast<std::size_t>(r)];
+  if (held_ && a.codec == codec_ && !a.flag && std::isfinite(value)) {
     std::uint64_t raw_bits = 0;
-    const WriteStatus status = roles_.compiled_raw_bits(r, value, raw_bits);
-    if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) insert(plan, raw_bits);
+    const WriteStatus status = roles_.raw_bits_of(r, value, raw_bits);
+    if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) {
+      word_ = codec_->insert_into_word(a.signal, word_, raw_bits);
+    }
     return status;
   }
-  if (held_) std::memcpy(payload_.data(), &word_, 8);
+  finish();
   const WriteStatus status = roles_.write(r, value, payload_);
-  if (held_) std::memcpy(&word_, payload_.data(), 8);
+  if (held_) word_ = dbc::detail::load_le64(payload_.data());
   return status;
 }
 
-void ResolvedRoles::Composer::finish() noexcept {
-  if (held_) std::memcpy(payload_.data(), &word_, 8);
+void ResolvedRoles::FrameWriter::finish() noexcept {
+  if (held_) dbc::detail::store_le64(payload_.data(), word_);
 }
 
 WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::uint8_t> payload) const noexcept {
@@ -882,23 +795,8 @@ WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::ui
   if (payload.size() < m->length) {
     return WriteStatus::kBadPayload;
   }
-  const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(r)];
   if (b.flag) {
-    const std::size_t bit = detail::flag_bit(value, b.invert);
-    if (!plan.usable) {
-      return put(*m, b.signal, static_cast<double>(bit), payload);
-    }
-    detail::plan_insert(plan, payload, plan.flag_raw[bit]);
-    return plan.flag_status[bit];
-  }
-
-  if (plan.usable) {  // kDirect or kMagnitude
-    std::uint64_t raw_bits = 0;
-    const WriteStatus status = compiled_field_raw_bits(b, *m, value, raw_bits);
-    if (status == WriteStatus::kOk || status == WriteStatus::kSaturated) {
-      detail::plan_insert(plan, payload, raw_bits);
-    }
-    return status;
+    return put(*m, b.signal, static_cast<double>(detail::flag_bit(value, b.invert)), payload);
   }
   const double combined = signal_value_of(b, value);
   switch (b.kind) {

@@ -149,12 +149,26 @@ TEST(DbcCodec, RandomisedDifferentialAgainstBitByBitReference) {
                                            << " len " << s.length << " order " << int(s.byte_order);
         ASSERT_TRUE(same(phys, out[i].physical)) << "layout " << layout << " signal " << i;
         ASSERT_TRUE(same(mc->decode_signal(payload, i).physical, phys));
+        // The frame path's one-signal read: the same double, inline or not.
+        double value = -1.0;
+        ASSERT_TRUE(mc->read_double(i, payload, value)) << "layout " << layout << " signal " << i;
+        ASSERT_TRUE(same(Value::from_double(value), Value::from_double(phys.as_double())))
+            << "layout " << layout << " signal " << i << ": read_double " << value << ", decode " << phys.as_double();
         ++checked;
+      }
+      for (std::size_t i = 0; i < msg.signals.size(); ++i) {
+        if (msg.signals[i].last_byte() < size) continue;
+        double untouched = 7.0;
+        ASSERT_FALSE(mc->read_double(i, payload, untouched)) << "layout " << layout << " signal " << i;
+        ASSERT_EQ(untouched, 7.0);
       }
     }
     // Encode raw values one signal at a time (signals may overlap) and check with the reference.
     std::vector<std::uint8_t> payload(msg.length, 0);
     std::vector<std::uint8_t> expected(msg.length, 0);
+    std::vector<std::uint8_t> by_insert(msg.length, 0);  // insert_raw() of to_raw()'s bits
+    std::uint64_t word = 0;                               // insert_into_word(), single-word messages
+    const bool word_built = mc->single_word() && msg.length == 8;
     for (std::size_t i = 0; i < msg.signals.size(); ++i) {
       const Signal& s = msg.signals[i];
       const std::uint64_t mask = s.length == 64 ? ~0ull : (1ull << s.length) - 1;
@@ -178,6 +192,16 @@ TEST(DbcCodec, RandomisedDifferentialAgainstBitByBitReference) {
       ASSERT_TRUE(mc->encode_signal(i, v, payload).ok());
       reference_put(s, expected, bits);
       ASSERT_EQ(payload, expected) << "layout " << layout << " signal " << i;
+      std::uint64_t raw_bits = 0;
+      ASSERT_TRUE(mc->to_raw(i, v, raw_bits).ok());
+      ASSERT_TRUE(mc->insert_raw(i, raw_bits, by_insert));
+      ASSERT_EQ(by_insert, expected) << "layout " << layout << " signal " << i << ": insert_raw";
+      if (word_built) {
+        word = mc->insert_into_word(i, word, raw_bits);
+        std::vector<std::uint8_t> from_word(8);
+        for (std::size_t k = 0; k < 8; ++k) from_word[k] = static_cast<std::uint8_t>(word >> (8 * k));
+        ASSERT_EQ(from_word, expected) << "layout " << layout << " signal " << i << ": insert_into_word";
+      }
       ++encodes;
     }
   }

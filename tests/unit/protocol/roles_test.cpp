@@ -425,8 +425,8 @@ TEST(roles, gain_offset_and_invert) {
   EXPECT_EQ(roles.read(Role::kAngleValid, p), 1.0);
 }
 
-// Flags are written through field plans compiled at resolve(): byte for byte what the codec
-// writes (strict, else clamped and kSaturated), for Intel and Motorola flags of 1 to 3 bits, a
+// Flags are written through the codec's inline insert of the raw bits resolve() took from it:
+// byte for byte what the codec writes (strict, else clamped and kSaturated), for Intel and Motorola flags of 1 to 3 bits, a
 // flag spanning two bytes, one whose range excludes 1, a short and an FD message, inverted or not.
 constexpr std::string_view kFlagDbc = R"(VERSION ""
 BU_: GW
@@ -517,7 +517,7 @@ TEST(roles, flag_writes_match_the_codec_byte_for_byte) {
       ASSERT_NE(bound, nullptr);
       ASSERT_EQ(bound->message->name, c.message);
       for (const auto& [role, signal] : c.flags) {
-        EXPECT_TRUE(roles.compiled(role)) << c.message << "." << signal << " takes the codec path";
+        EXPECT_TRUE(roles.single_signal(role)) << c.message << "." << signal << " takes the general path";
       }
       const std::size_t length = bound->length;
       for (int trial = 0; trial < 200; ++trial) {
@@ -559,7 +559,7 @@ TEST(roles, flag_writes_match_the_codec_byte_for_byte) {
   EXPECT_EQ(p, expected);
 }
 
-TEST(roles, compiled_reads_and_writes_match_the_codec) {
+TEST(roles, single_signal_reads_and_writes_match_the_codec) {
   const auto loaded = flag_dbc();
   ASSERT_TRUE(loaded);
   const LoadedDbc& custom = *loaded;
@@ -576,8 +576,8 @@ TEST(roles, compiled_reads_and_writes_match_the_codec) {
     map[Role::kAngleRate].gain = -2.0;  // role = -2 * dbc + 1
     map[Role::kAngleRate].offset = 1.0;
     const ResolvedRoles roles = resolve_or_fail(map, {shipped().source(), custom.source()});
-    ASSERT_TRUE(roles.compiled(Role::kAngle));
-    ASSERT_TRUE(roles.compiled(Role::kAngleRate));
+    ASSERT_TRUE(roles.single_signal(Role::kAngle));
+    ASSERT_TRUE(roles.single_signal(Role::kAngleRate));
     const BoundMessage* bound = roles.message(MessageSlot::kAngleOut);
     ASSERT_NE(bound, nullptr);
     const auto& mc = *bound->codec;
@@ -611,23 +611,23 @@ TEST(roles, compiled_reads_and_writes_match_the_codec) {
     EXPECT_FALSE(roles.read(Role::kAngle, std::span(full).first(6)));
     EXPECT_TRUE(roles.read(Role::kAngle, std::span(full).first(7)));
   }
-  // The shipped frame-path roles are all compiled; a float and a multiplexed page are not
-  // needed on it (their reads still check the branch).
+  // The shipped frame-path roles are all single signals; a float is too, read through the
+  // codec's general path (their reads still check the branch where multiplexed).
   const ResolvedRoles shipped_roles = default_roles();
   for (Role role : {Role::kRawX, Role::kRawY, Role::kTemperature, Role::kSensorStatus, Role::kAngle,
                     Role::kAngleRate, Role::kAngleValid, Role::kCalibrated, Role::kOnlineActive,
                     Role::kSignalFault, Role::kInputStale, Role::kInputError, Role::kTurnUnknown,
                     Role::kCommand, Role::kCommandSequence, Role::kAckResult}) {
-    EXPECT_TRUE(shipped_roles.compiled(role)) << to_string(role);
+    EXPECT_TRUE(shipped_roles.single_signal(role)) << to_string(role);
   }
-  EXPECT_FALSE(shipped_roles.compiled(Role::kPhaseShift)) << "a float signal takes the codec";
+  EXPECT_TRUE(shipped_roles.single_signal(Role::kPhaseShift)) << "a float signal is one signal too";
 }
 
-// The composer's payload and statuses equal those of write() role by role: compiled Intel and
-// Motorola fields with a binding gain, flags (inverted too), values out of range and NaN, a
+// The frame writer's payload and statuses equal those of write() role by role: one-signal Intel
+// and Motorola fields with a binding gain, flags (inverted too), values out of range and NaN, a
 // sign-magnitude binding (codec path) in the middle, and messages shorter and longer than 8 bytes
 // (not held in a register).
-TEST(roles, composer_matches_role_by_role_writes) {
+TEST(roles, frame_writer_matches_role_by_role_writes) {
   const auto loaded = flag_dbc();
   ASSERT_TRUE(loaded);
   const LoadedDbc& custom = *loaded;
@@ -677,7 +677,7 @@ TEST(roles, composer_matches_role_by_role_writes) {
       ASSERT_NE(bound, nullptr);
       const std::size_t length = bound->length;
       if (c.sign_magnitude_angle) {
-        ASSERT_FALSE(roles.compiled(Role::kAngle));
+        ASSERT_FALSE(roles.single_signal(Role::kAngle));
       }
       for (int trial = 0; trial < 500; ++trial) {
         std::array<std::uint8_t, kMaxFdLength> by_write{};
@@ -685,7 +685,7 @@ TEST(roles, composer_matches_role_by_role_writes) {
         std::array<std::uint8_t, kMaxFdLength> by_composer = by_write;
         std::vector<std::pair<Role, std::string>> order = c.bindings;
         std::shuffle(order.begin(), order.end(), random);
-        ResolvedRoles::Composer composer(roles, std::span(by_composer).first(length));
+        ResolvedRoles::FrameWriter composer(roles, MessageSlot::kAngleOut, std::span(by_composer).first(length));
         for (const auto& [role, signal] : order) {
           const bool flag = role != Role::kAngle && role != Role::kAngleRate;
           const double value = trial % 50 == 0 ? NAN : (flag ? static_cast<double>(random() & 1u) : wide(random));
@@ -698,12 +698,12 @@ TEST(roles, composer_matches_role_by_role_writes) {
       }
     }
   }
-  // The shipped ANGLE_OUT is held in a register: every frame-path role is compiled.
+  // The shipped ANGLE_OUT is held in a register: every frame-path role is one signal.
   const ResolvedRoles shipped_roles = default_roles();
   std::array<std::uint8_t, 8> by_write{}, by_composer{};
   shipped_roles.prepare(MessageSlot::kAngleOut, by_write);
   by_composer = by_write;
-  ResolvedRoles::Composer composer(shipped_roles, by_composer);
+  ResolvedRoles::FrameWriter composer(shipped_roles, MessageSlot::kAngleOut, by_composer);
   for (const auto& [role, value] : std::vector<std::pair<Role, double>>{{Role::kAngle, -1234.56},
                                                                         {Role::kAngleRate, 98.7},
                                                                         {Role::kAngleValid, 1.0},

@@ -14,8 +14,10 @@
 // otherwise the double `raw * factor + offset` (one multiply then one add, no FMA). Float
 // signals: the IEEE value (float32 widened), then scaled unless factor 1 / offset 0.
 
+#include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -119,6 +121,8 @@ struct SignalPlan {
   std::uint8_t fast = 0;        // 0 generic, 1 identity, 2 double raw * factor + offset
   std::uint8_t raw_kind = 0;    // Value::Kind of the raw value
   bool big_endian = false;
+  std::uint8_t double_read = 0; // read_double() inline: 0 no, 1 the raw value, 2 raw * factor + offset
+                                //   (a fast signal whose double result is as_double() of decode's)
   bool fast_encode = false;     // integer signal of at most 53 bits, not integer-scaled
   bool fast_raw_encode = false; // integer signal of at most 53 bits (raw inputs)
   std::uint8_t conversion = 0;  // internal conversion kind
@@ -147,6 +151,30 @@ struct SignalPlan {
 
 class Codec;
 
+namespace detail {
+// Payload bytes [at, at + 8) as a little-endian number.
+inline std::uint64_t load_le64(const std::uint8_t* at) noexcept {
+  std::uint64_t word;
+  std::memcpy(&word, at, 8);
+  if constexpr (std::endian::native == std::endian::big) word = __builtin_bswap64(word);
+  return word;
+}
+inline void store_le64(std::uint8_t* at, std::uint64_t word) noexcept {
+  if constexpr (std::endian::native == std::endian::big) word = __builtin_bswap64(word);
+  std::memcpy(at, &word, 8);
+}
+// A fast-path signal's raw bits in its window's little-endian word, masked and placed: a Motorola
+// field is the byte swap of its big-endian placement.
+inline std::uint64_t field_mask_in_le_word(const SignalPlan& p) noexcept {
+  const std::uint64_t field = p.mask << p.rshift;
+  return p.big_endian ? __builtin_bswap64(field) : field;
+}
+inline std::uint64_t field_bits_in_le_word(const SignalPlan& p, std::uint64_t raw_bits) noexcept {
+  const std::uint64_t bits = (raw_bits & p.mask) << p.rshift;
+  return p.big_endian ? __builtin_bswap64(bits) : bits;
+}
+}  // namespace detail
+
 // The compiled plan of one message.
 class MessageCodec {
  public:
@@ -171,6 +199,45 @@ class MessageCodec {
   EncodeResult to_raw(std::size_t index, const EncodeValue& value, std::uint64_t& raw_bits,
                       const EncodeOptions& options = {}) const noexcept;
 
+  // ---- One signal on a frame path: inline for the common signals, no Value, no result struct.
+  // decode_signal(payload, index).physical.as_double() (multiplexing ignored): true and `value`
+  // set, or false (`value` untouched) when the payload does not hold the signal.
+  bool read_double(std::size_t index, std::span<const std::uint8_t> payload, double& value) const noexcept {
+    const SignalPlan& p = plans_[index];
+    if (p.double_read == 0 || payload.size() < fast_length_) return read_double_general(index, payload, value);
+    const std::uint64_t le = detail::load_le64(payload.data() + p.window);
+    const std::uint64_t bits = ((p.big_endian ? __builtin_bswap64(le) : le) >> p.rshift) & p.mask;
+    const double raw = static_cast<double>(static_cast<std::int64_t>((bits ^ p.sign_bit) - p.sign_bit));
+    if (p.double_read == 1) {
+      value = raw;
+    } else {
+      const double scaled = raw * p.factor;  // one multiply, then one add, as decode
+      value = scaled + p.offset;
+    }
+    return true;
+  }
+  // Sets raw bits (from to_raw()) into an existing payload, other bits unchanged, as
+  // encode_signal() does; false (nothing written) when the payload does not hold the signal.
+  bool insert_raw(std::size_t index, std::uint64_t raw_bits, std::span<std::uint8_t> payload) const noexcept {
+    const SignalPlan& p = plans_[index];
+    if (p.wide || payload.size() < fast_length_ || p.end > payload.size()) {
+      return insert_raw_general(index, raw_bits, payload);
+    }
+    std::uint8_t* window = payload.data() + p.window;
+    const std::uint64_t word = detail::load_le64(window);
+    detail::store_le64(window, (word & ~detail::field_mask_in_le_word(p)) | detail::field_bits_in_le_word(p, raw_bits));
+    return true;
+  }
+  // A message of at most 8 bytes with every signal in bytes 0-7: an 8-byte payload is one
+  // little-endian word, and insert_into_word() sets a signal's bits in it in a register (what
+  // insert_raw() stores), so several signals cost one load and one store of the payload.
+  [[nodiscard]] bool single_word() const noexcept { return single_word_; }
+  [[nodiscard]] std::uint64_t insert_into_word(std::size_t index, std::uint64_t word,
+                                               std::uint64_t raw_bits) const noexcept {
+    const SignalPlan& p = plans_[index];
+    return (word & ~detail::field_mask_in_le_word(p)) | detail::field_bits_in_le_word(p, raw_bits);
+  }
+
   [[nodiscard]] std::span<const SignalPlan> plans() const { return plans_; }
 
  private:
@@ -181,6 +248,12 @@ class MessageCodec {
                                                 std::span<DecodedSignal> out) const noexcept;
   [[gnu::noinline]] EncodeResult encode_general(std::span<const EncodeValue> in, std::span<std::uint8_t> payload,
                                                 const EncodeOptions& options) const noexcept;
+  // read_double() and insert_raw() where the inline path does not apply (short payloads, wide,
+  // float or integer-scaled signals).
+  [[gnu::noinline]] bool read_double_general(std::size_t index, std::span<const std::uint8_t> payload,
+                                             double& value) const noexcept;
+  [[gnu::noinline]] bool insert_raw_general(std::size_t index, std::uint64_t raw_bits,
+                                            std::span<std::uint8_t> payload) const noexcept;
   // to_raw() without its inline common case.
   EncodeResult general_to_raw(std::size_t index, const EncodeValue& value, std::uint64_t& raw_bits,
                               const EncodeOptions& options) const noexcept;

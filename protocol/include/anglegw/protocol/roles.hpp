@@ -10,9 +10,9 @@
 //   ResolvedRoles    the map compiled against loaded DBCs (names -> signal indices, E2E configs
 //                    with the DataID attribute, start-value payload templates). Fails with a
 //                    message naming the role, message, signal and DBC when a name is missing.
-//                    read()/write() then run without allocation: through a per-role field plan
-//                    (see FieldPlan) where resolve() could compile and check one against the
-//                    codec, else through the dbc codec.
+//                    read()/write() then run without allocation, through the dbc codec: its
+//                    inline single-signal read and insert for one-signal roles (the frame
+//                    path), its general decode and encode for the rest.
 //
 // A binding turns DBC physical values into the role's value:
 //   combined = primary                          (kDirect)
@@ -263,90 +263,26 @@ enum class WriteStatus : std::uint8_t {
 [[nodiscard]] std::string_view to_string(WriteStatus status) noexcept;
 
 namespace detail {
-// A role's signal compiled for the frame path by ResolvedRoles::resolve(), which checks it against
-// the codec (every payload bit read, every raw bit written, the scaling) and leaves it unused
-// when anything differs: then the role goes through the codec. Reads become one 8-byte load,
-// shift, mask and scale, inline in the caller, instead of a codec call; writes take the raw value
-// from the codec's to_raw() (its rounding and range policy) and store it with one masked 8-byte
-// write; flags keep the raw values of 0 and 1, so writing one is just that store, inline too.
-struct FieldPlan {
-  bool usable = false;
-  bool big_endian = false;        // the window word's most significant byte is payload[window]
-  bool is_signed = false;
-  bool identity = false;          // physical = raw (factor 1, offset 0)
-  std::uint8_t window = 0;        // first payload byte of the 8-byte window
-  std::uint8_t window_bytes = 0;  // bytes of the window inside the message (1-8)
-  std::uint8_t end = 0;           // payload bytes a read needs (last byte of the signal + 1)
-  std::uint8_t shift = 0;         // of the raw value's least significant bit in the window word
-  std::uint8_t length = 0;        // bits, 1-52 (exact in a double)
-  std::uint64_t mask = 0;         // low `length` bits
-  double factor = 1.0;            // the DBC scaling
-  double offset = 0.0;
-  std::array<std::uint64_t, 2> flag_raw{};  // flags: the raw bits of 0 and of 1
-  std::array<WriteStatus, 2> flag_status{};
-  // The binding (BoundRole) and message, so the inline paths need nothing else.
-  bool flag = false;
-  bool invert = false;
-  bool unmultiplexed = false;  // reads need no multiplexer check
-  std::uint8_t message_length = 0;
-  double gain = 1.0;
-  double binding_offset = 0.0;
-  [[nodiscard]] bool readable() const noexcept { return usable && unmultiplexed; }
-};
-
 // Which of a flag's two raw values a write of `value` stores: 1 when set, after the binding's
 // inversion.
 inline std::size_t flag_bit(double value, bool invert) noexcept { return ((value != 0.0) != invert) ? 1 : 0; }
 
-// The plan's window as a 64-bit word; bytes beyond a short payload read as 0. Callers hold
-// payload.size() >= end (reads) or >= message_length (writes), both beyond `window`.
-inline std::uint64_t plan_load(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
-  const std::uint8_t* bytes = payload.data() + f.window;
-  const std::size_t available = std::min<std::size_t>(f.window_bytes, payload.size() - f.window);
-  std::uint64_t word = 0;
-  if (available == 8) {
-    std::memcpy(&word, bytes, 8);
-    if (f.big_endian == (std::endian::native == std::endian::little)) word = __builtin_bswap64(word);
-    return word;
-  }
-  for (std::size_t k = 0; k < available; ++k) {
-    word |= std::uint64_t{bytes[k]} << (f.big_endian ? 56 - 8 * k : 8 * k);
-  }
-  return word;
-}
-
-inline void plan_store(const FieldPlan& f, std::span<std::uint8_t> payload, std::uint64_t word) noexcept {
-  std::uint8_t* bytes = payload.data() + f.window;
-  if (f.window_bytes == 8) {
-    if (f.big_endian == (std::endian::native == std::endian::little)) word = __builtin_bswap64(word);
-    std::memcpy(bytes, &word, 8);
-    return;
-  }
-  for (std::size_t k = 0; k < f.window_bytes; ++k) {
-    bytes[k] = static_cast<std::uint8_t>(word >> (f.big_endian ? 56 - 8 * k : 8 * k));
-  }
-}
-
-// Raw value, sign-extended for signed signals.
-inline std::int64_t plan_raw(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
-  const std::uint64_t bits = (plan_load(f, payload) >> f.shift) & f.mask;
-  if (!f.is_signed) return static_cast<std::int64_t>(bits);
-  const unsigned unused = 64u - f.length;
-  return static_cast<std::int64_t>(bits << unused) >> unused;
-}
-
-// The codec's physical value: raw, or double(raw) * factor + offset (one multiply, then one add).
-inline double plan_physical(const FieldPlan& f, std::span<const std::uint8_t> payload) noexcept {
-  const double raw = static_cast<double>(plan_raw(f, payload));
-  if (f.identity) return raw;
-  const double scaled = raw * f.factor;
-  return scaled + f.offset;
-}
-
-inline void plan_insert(const FieldPlan& f, std::span<std::uint8_t> payload, std::uint64_t raw_bits) noexcept {
-  const std::uint64_t field = f.mask << f.shift;
-  plan_store(f, payload, (plan_load(f, payload) & ~field) | ((raw_bits & f.mask) << f.shift));
-}
+// What read() and write() need inline for a role whose value is one signal (direct and
+// magnitude bindings, flags): its message codec and signal, and the binding. The bits are the
+// codec's business (dbc::MessageCodec::read_double / insert_raw / insert_into_word).
+struct RoleAccess {
+  const dbc::MessageCodec* codec = nullptr;  // nullptr: the role takes the general path
+  std::uint32_t signal = 0;
+  bool read_inline = false;   // outside every multiplexer branch: reads need no branch check
+  bool flag = false;
+  bool invert = false;
+  std::uint8_t message_length = 0;
+  double gain = 1.0;
+  double offset = 0.0;
+  // Flags: the codec's raw bits for 0 and 1 (strict, else clamped) and the write's status.
+  std::array<std::uint64_t, 2> flag_raw{};
+  std::array<WriteStatus, 2> flag_status{};
+};
 }  // namespace detail
 
 class ResolvedRoles {
@@ -366,14 +302,14 @@ class ResolvedRoles {
   [[nodiscard]] bool bound(Role r) const noexcept {
     return role(r).bound() && message(role(r).slot) != nullptr;
   }
-  // Whether the role's reads and writes take its compiled field plan (detail::FieldPlan) rather
-  // than the codec; for tests and benchmarks.
-  [[nodiscard]] bool compiled(Role r) const noexcept { return plans_[static_cast<std::size_t>(r)].usable; }
+  // Whether the role is one signal read and written through the codec's inline single-signal
+  // path (detail::RoleAccess) rather than the general one; for tests and benchmarks.
+  [[nodiscard]] bool single_signal(Role r) const noexcept { return access_[static_cast<std::size_t>(r)].codec != nullptr; }
   // The slot an incoming frame belongs to, or nullptr.
   [[nodiscard]] const BoundMessage* find(std::uint32_t id, bool extended) const noexcept;
 
   // The role's value in `payload`; nullopt if unbound, the payload is too short, or the signal is
-  // outside the active multiplexer branch. Compiled roles are read inline.
+  // outside the active multiplexer branch. One-signal roles are read inline.
   [[nodiscard]] std::optional<double> read(Role role, std::span<const std::uint8_t> payload) const noexcept {
     double value = 0.0;
     if (read(role, payload, value)) return value;
@@ -383,14 +319,15 @@ class ResolvedRoles {
   // untouched) where read() gives nullopt. (gcc builds an optional<double> that two paths produce
   // in memory and reloads it whole: a store-forwarding stall per read.)
   [[nodiscard]] bool read(Role role, std::span<const std::uint8_t> payload, double& value) const noexcept {
-    const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(role)];
-    if (plan.readable() && payload.size() >= plan.end) {
-      const double primary = detail::plan_physical(plan, payload);
-      if (plan.flag) {
-        value = static_cast<double>(detail::flag_bit(primary, plan.invert));
+    const detail::RoleAccess& a = access_[static_cast<std::size_t>(role)];
+    if (a.read_inline) {
+      double primary = 0.0;
+      if (!a.codec->read_double(a.signal, payload, primary)) return false;
+      if (a.flag) {
+        value = static_cast<double>(detail::flag_bit(primary, a.invert));
       } else {
-        const double scaled = plan.gain * primary + plan.binding_offset;
-        value = plan.invert ? -scaled : scaled;
+        const double scaled = a.gain * primary + a.offset;
+        value = a.invert ? -scaled : scaled;
       }
       return true;
     }
@@ -404,13 +341,13 @@ class ResolvedRoles {
   // Copies the start-value payload; returns the message length (0 if unused or `payload` too short).
   std::size_t prepare(MessageSlot slot, std::span<std::uint8_t> payload) const noexcept;
   // Writes the role's value into an encoded payload (other bits unchanged). Multiplexed
-  // messages: write the multiplexer role first. Compiled flags are written inline.
+  // messages: write the multiplexer role first. One-signal flags are written inline.
   WriteStatus write(Role role, double value, std::span<std::uint8_t> payload) const noexcept {
-    const detail::FieldPlan& plan = plans_[static_cast<std::size_t>(role)];
-    if (plan.usable && plan.flag && std::isfinite(value) && payload.size() >= plan.message_length) {
-      const std::size_t bit = detail::flag_bit(value, plan.invert);
-      detail::plan_insert(plan, payload, plan.flag_raw[bit]);
-      return plan.flag_status[bit];
+    const detail::RoleAccess& a = access_[static_cast<std::size_t>(role)];
+    if (a.codec != nullptr && a.flag && std::isfinite(value) && payload.size() >= a.message_length) {
+      const std::size_t bit = detail::flag_bit(value, a.invert);
+      a.codec->insert_raw(a.signal, a.flag_raw[bit], payload);
+      return a.flag_status[bit];
     }
     return write_general(role, value, payload);
   }
@@ -418,62 +355,49 @@ class ResolvedRoles {
     return write(role, value ? 1.0 : 0.0, payload);
   }
 
-  // Writes several roles into one payload with the results of write() role by role. The 8 bytes
-  // of a classic frame are held in a register while compiled fields and flags are masked in, and
-  // stored once by finish() (write() loads and stores the payload each time, a chain of
-  // store-to-load round trips). Other roles and payloads go through write().
-  class Composer {
+  // Writes several roles into one payload with the results of write() role by role. A classic
+  // 8-byte message the codec can build in one word (dbc::MessageCodec::single_word) is loaded
+  // once, its one-signal roles are inserted by the codec in a register, and finish() stores it:
+  // write() loads and stores the payload each time, a chain of store-to-load round trips. Other
+  // roles and payloads go through write().
+  class FrameWriter {
    public:
-    Composer(const ResolvedRoles& roles, std::span<std::uint8_t> payload) noexcept;
+    FrameWriter(const ResolvedRoles& roles, MessageSlot slot, std::span<std::uint8_t> payload) noexcept;
     WriteStatus write(Role role, double value) noexcept {
-      const detail::FieldPlan& plan = roles_.plans_[static_cast<std::size_t>(role)];
-      if (plan.flag && held(plan) && std::isfinite(value)) {  // flags inline, as in write()
-        const std::size_t bit = detail::flag_bit(value, plan.invert);
-        insert(plan, plan.flag_raw[bit]);
-        return plan.flag_status[bit];
+      const detail::RoleAccess& a = roles_.access_[static_cast<std::size_t>(role)];
+      if (held_ && a.codec == codec_ && a.flag && std::isfinite(value)) {  // flags inline, as in write()
+        const std::size_t bit = detail::flag_bit(value, a.invert);
+        word_ = codec_->insert_into_word(a.signal, word_, a.flag_raw[bit]);
+        return a.flag_status[bit];
       }
-      return write_field(role, value);
+      return write_value(role, value);
     }
     WriteStatus write(Role role, bool value) noexcept { return write(role, value ? 1.0 : 0.0); }
     // Stores the held payload; call before reading or sealing it.
     void finish() noexcept;
 
    private:
-    // A compiled field of an 8-byte message has the whole payload as its window: it goes into the
-    // held word (a big-endian window word is the held one byte-swapped).
-    [[nodiscard]] bool held(const detail::FieldPlan& plan) const noexcept {
-      return held_ && plan.usable && plan.message_length == 8 && plan.window == 0 && plan.window_bytes == 8;
-    }
-    void insert(const detail::FieldPlan& plan, std::uint64_t raw_bits) noexcept {
-      std::uint64_t field = plan.mask << plan.shift;
-      std::uint64_t bits = (raw_bits & plan.mask) << plan.shift;
-      if (plan.big_endian) {
-        field = __builtin_bswap64(field);
-        bits = __builtin_bswap64(bits);
-      }
-      word_ = (word_ & ~field) | bits;
-    }
-    WriteStatus write_field(Role role, double value) noexcept;
+    WriteStatus write_value(Role role, double value) noexcept;
 
     const ResolvedRoles& roles_;
+    const dbc::MessageCodec* codec_ = nullptr;
     std::span<std::uint8_t> payload_;
-    std::uint64_t word_ = 0;  // payload byte k in bits 8k..8k+7
+    std::uint64_t word_ = 0;  // the payload, little-endian, while held_
     bool held_ = false;
   };
 
  private:
-  // The raw bits a compiled, non-flag role's write() inserts for `value` (kOk or kSaturated), or
-  // why there are none.
-  WriteStatus compiled_raw_bits(Role role, double value, std::uint64_t& raw_bits) const noexcept;
+  // The raw bits a one-signal, non-flag role's write() inserts for `value` (kOk or kSaturated),
+  // or why there are none.
+  WriteStatus raw_bits_of(Role role, double value, std::uint64_t& raw_bits) const noexcept;
   [[nodiscard]] std::optional<double> read_general(Role role, std::span<const std::uint8_t> payload) const noexcept;
   WriteStatus write_general(Role role, double value, std::span<std::uint8_t> payload) const noexcept;
-  void compile_field_plan(Role role) noexcept;
+  void resolve_access(Role role) noexcept;
 
   std::array<BoundMessage, kMessageSlotCount> messages_{};
   std::array<bool, kMessageSlotCount> used_{};
   std::array<BoundRole, kRoleCount> roles_{};
-  // Direct and magnitude bindings and flags; reads use it only outside multiplexer branches.
-  std::array<detail::FieldPlan, kRoleCount> plans_{};
+  std::array<detail::RoleAccess, kRoleCount> access_{};
   // The role's signal or aux signal lies in a multiplexer branch: reads check the branch.
   std::array<bool, kRoleCount> multiplexed_{};
 };
