@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <set>
@@ -13,6 +14,42 @@
 namespace anglegw::config {
 namespace {
 
+// Every numeric key of a [[sensor]] with its range: the TOML reader checks a file against it
+// (file:line:col), validate() any SensorConfig however it was made (flags, code).
+struct DoubleKey {
+  std::string_view name;
+  double SensorConfig::*member;
+  Range range;
+};
+struct IntKey {
+  std::string_view name;
+  int SensorConfig::*member;
+  Range range;
+};
+constexpr double kMaxPeriodMs = 60'000.0;  // a minute: longer is no cycle of a CAN frame
+const DoubleKey kDoubleKeys[] = {
+    {"cycle_ms", &SensorConfig::cycle_ms, Range::closed(0, kMaxPeriodMs)},
+    {"stale_timeout_cycles", &SensorConfig::stale_timeout_cycles, Range::open_closed(0, 1000)},
+    {"input_cycle_ms", &SensorConfig::input_cycle_ms, Range::closed(0, kMaxPeriodMs)},
+    {"rate_window_ms", &SensorConfig::rate_window_ms, Range::open_closed(0, 10'000)},
+    {"max_rate_deg_s", &SensorConfig::max_rate_deg_s, Range::open_closed(0, 1e9)},
+    {"step_tolerance_deg", &SensorConfig::step_tolerance_deg, Range::closed(0, 360)},
+    {"radius_min", &SensorConfig::radius_min, Range::open_closed(0, 100)},
+    {"radius_max", &SensorConfig::radius_max, Range::open_closed(0, 100)},
+    {"default_temperature_c", &SensorConfig::default_temperature_c, Range::closed(-273.15, 1000)},
+    {"online_persist_interval_s", &SensorConfig::online_persist_interval_s, Range::closed(0, 1e7)},
+    {"set_zero_max_rate_deg_s", &SensorConfig::set_zero_max_rate_deg_s, Range::closed(0, 1e9)},
+    {"input_error_hold_ms", &SensorConfig::input_error_hold_ms, Range::closed(0, 1e7)},
+    {"status_cycle_ms", &SensorConfig::status_cycle_ms, Range::closed(0, kMaxPeriodMs)},
+    {"params_cycle_ms", &SensorConfig::params_cycle_ms, Range::closed(0, kMaxPeriodMs)},
+};
+const IntKey kIntKeys[] = {
+    {"number", &SensorConfig::number, Range::closed(1, kMaxSensors)},
+    {"stuck_frames", &SensorConfig::stuck_frames, Range::closed(0, 1'000'000)},
+    {"counter_max_delta", &SensorConfig::counter_max_delta, Range::closed(1, 14)},
+};
+constexpr std::string_view kRadiusOrder = "radius_min must be below radius_max";
+
 void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sensor) {
   reader.check_keys(table, "sensor",
                     {"number", "enabled", "roles", "e2e", "mode", "cycle_ms", "stale_timeout_cycles",
@@ -20,36 +57,21 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
                      "radius_min", "radius_max", "default_temperature_c", "online", "online_persist_interval_s",
                      "commands_enabled", "set_zero_max_rate_deg_s", "input_error_hold_ms", "counter_max_delta",
                      "turn_unknown_policy", "status_cycle_ms", "params_cycle_ms"});
-  reader.read(table, "number", sensor.number, Range::closed(1, 2));
+  for (const IntKey& key : kIntKeys) reader.read(table, key.name, sensor.*key.member, key.range);
+  for (const DoubleKey& key : kDoubleKeys) reader.read(table, key.name, sensor.*key.member, key.range);
   reader.read(table, "enabled", sensor.enabled);
   reader.read(table, "roles", sensor.roles);
   reader.read(table, "e2e", sensor.e2e);
   reader.read_enum(table, "mode", sensor.mode, {{"event", OutputMode::kEvent}, {"cyclic", OutputMode::kCyclic}});
-  reader.read(table, "cycle_ms", sensor.cycle_ms);
-  reader.read(table, "stale_timeout_cycles", sensor.stale_timeout_cycles);
-  reader.read(table, "input_cycle_ms", sensor.input_cycle_ms);
-  reader.read(table, "rate_window_ms", sensor.rate_window_ms);
-  reader.read(table, "max_rate_deg_s", sensor.max_rate_deg_s, Range::open_closed(0, 1e9));
-  reader.read(table, "step_tolerance_deg", sensor.step_tolerance_deg);
-  reader.read(table, "stuck_frames", sensor.stuck_frames);
-  reader.read(table, "radius_min", sensor.radius_min);
-  reader.read(table, "radius_max", sensor.radius_max);
-  reader.read(table, "default_temperature_c", sensor.default_temperature_c);
   reader.read_enum(table, "online", sensor.online,
                    {{"rls", OnlineMethod::kRls}, {"minmax", OnlineMethod::kMinMax}, {"off", OnlineMethod::kOff}});
-  reader.read(table, "online_persist_interval_s", sensor.online_persist_interval_s);
   reader.read(table, "commands_enabled", sensor.commands_enabled);
-  reader.read(table, "set_zero_max_rate_deg_s", sensor.set_zero_max_rate_deg_s);
-  reader.read(table, "input_error_hold_ms", sensor.input_error_hold_ms);
-  reader.read(table, "counter_max_delta", sensor.counter_max_delta, Range::closed(1, 14));
   reader.read_enum(table, "turn_unknown_policy", sensor.turn_unknown_policy,
                    {{"hold", TurnUnknownPolicy::kHold}, {"reset", TurnUnknownPolicy::kReset}});
-  reader.read(table, "status_cycle_ms", sensor.status_cycle_ms);
-  reader.read(table, "params_cycle_ms", sensor.params_cycle_ms);
-  if (!(sensor.radius_min > 0 && sensor.radius_min < sensor.radius_max)) {
-    reader.fail(table, "radius_min must be > 0 and below radius_max");
-  }
+  if (!(sensor.radius_min < sensor.radius_max)) reader.fail(table, kRadiusOrder);
 }
+
+constexpr Range kStatsInterval = Range::closed(0, 86'400);
 
 void read_gateway(TomlReader& reader, const toml::table& gateway, GatewayConfig& config) {
   reader.check_keys(gateway, "gateway",
@@ -58,7 +80,7 @@ void read_gateway(TomlReader& reader, const toml::table& gateway, GatewayConfig&
   reader.read(gateway, "iface_in", config.iface_in);
   reader.read(gateway, "iface_out", config.iface_out);
   reader.read(gateway, "calib", config.calib_path);
-  reader.read(gateway, "stats_interval_s", config.stats_interval_s);
+  reader.read(gateway, "stats_interval_s", config.stats_interval_s, kStatsInterval);
   reader.read(gateway, "log_level", config.log_level);
   reader.read(gateway, "strict_dbc", config.strict_dbc);
 }
@@ -82,6 +104,22 @@ void read_sensors(TomlReader& reader, const toml::table& root, GatewayConfig& co
 }
 
 }  // namespace
+
+Result<void, Error> validate(const SensorConfig& sensor) {
+  const auto fail = [&sensor](std::string_view key, const Range& range) {
+    return unexpected(Error::bad_data(fmt::format("sensor {}: '{}' must be {}", sensor.number, key, range.describe())));
+  };
+  for (const IntKey& key : kIntKeys) {
+    if (!key.range.contains(sensor.*key.member)) return fail(key.name, key.range);
+  }
+  for (const DoubleKey& key : kDoubleKeys) {
+    if (!std::isfinite(sensor.*key.member) || !key.range.contains(sensor.*key.member)) return fail(key.name, key.range);
+  }
+  if (!(sensor.radius_min < sensor.radius_max)) {
+    return unexpected(Error::bad_data(fmt::format("sensor {}: {}", sensor.number, kRadiusOrder)));
+  }
+  return {};
+}
 
 Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_view name,
                                                 const GatewayConfig& base) {

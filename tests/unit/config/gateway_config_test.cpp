@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <string>
+
 #include "test_paths.hpp"
 
 namespace anglegw::config {
@@ -63,6 +66,60 @@ TEST(Config, ErrorsNameFileLineAndColumn) {
     ASSERT_FALSE(wide) << value;
     EXPECT_NE(wide.error().message.find("'stuck_frames' must be an integer"), std::string::npos) << wide.error().message;
   }
+}
+
+// Every numeric key has a finite range, checked the same way in a file (file:line:col) and in a
+// configuration made otherwise (validate(), which SensorPipeline::create calls): each key just
+// beyond its range is refused, naming it; the defaults pass.
+TEST(Config, EverySensorKeyHasARangeInFilesAndInCode) {
+  struct Case {
+    const char* key;
+    const char* toml_value;
+    void (*set)(SensorConfig&);
+  };
+  const Case cases[] = {
+      {"number", "3", [](SensorConfig& s) { s.number = 3; }},
+      {"cycle_ms", "60001.0", [](SensorConfig& s) { s.cycle_ms = 60001.0; }},
+      {"stale_timeout_cycles", "0.0", [](SensorConfig& s) { s.stale_timeout_cycles = 0.0; }},
+      {"input_cycle_ms", "-1.0", [](SensorConfig& s) { s.input_cycle_ms = -1.0; }},
+      {"rate_window_ms", "0.0", [](SensorConfig& s) { s.rate_window_ms = 0.0; }},
+      {"max_rate_deg_s", "0.0", [](SensorConfig& s) { s.max_rate_deg_s = 0.0; }},
+      {"step_tolerance_deg", "361.0", [](SensorConfig& s) { s.step_tolerance_deg = 361.0; }},
+      {"stuck_frames", "-1", [](SensorConfig& s) { s.stuck_frames = -1; }},
+      {"radius_min", "0.0", [](SensorConfig& s) { s.radius_min = 0.0; }},
+      {"radius_max", "101.0", [](SensorConfig& s) { s.radius_max = 101.0; }},
+      {"default_temperature_c", "-300.0", [](SensorConfig& s) { s.default_temperature_c = -300.0; }},
+      {"online_persist_interval_s", "-1.0", [](SensorConfig& s) { s.online_persist_interval_s = -1.0; }},
+      {"set_zero_max_rate_deg_s", "-1.0", [](SensorConfig& s) { s.set_zero_max_rate_deg_s = -1.0; }},
+      {"input_error_hold_ms", "-1.0", [](SensorConfig& s) { s.input_error_hold_ms = -1.0; }},
+      {"counter_max_delta", "15", [](SensorConfig& s) { s.counter_max_delta = 15; }},
+      {"status_cycle_ms", "-5.0", [](SensorConfig& s) { s.status_cycle_ms = -5.0; }},
+      {"params_cycle_ms", "1e9", [](SensorConfig& s) { s.params_cycle_ms = 1e9; }},
+  };
+  EXPECT_TRUE(validate(SensorConfig{}));
+  for (const Case& c : cases) {
+    const auto parsed = parse_config(std::string("[[sensor]]\n") + c.key + " = " + c.toml_value + "\n", "range.toml");
+    ASSERT_FALSE(parsed) << c.key;
+    EXPECT_NE(parsed.error().message.find("range.toml:2:"), std::string::npos) << parsed.error().message;
+    EXPECT_NE(parsed.error().message.find(std::string("'") + c.key + "' must be"), std::string::npos)
+        << parsed.error().message;
+    SensorConfig sensor;
+    c.set(sensor);
+    const auto valid = validate(sensor);
+    ASSERT_FALSE(valid) << c.key;
+    EXPECT_EQ(valid.error().kind, ErrorKind::kBadData);
+    EXPECT_NE(valid.error().message.find(std::string("'") + c.key + "'"), std::string::npos) << valid.error().message;
+  }
+  SensorConfig nan_window;
+  nan_window.rate_window_ms = std::nan("");
+  EXPECT_FALSE(validate(nan_window)) << "NaN is outside every range";
+  SensorConfig crossed;
+  crossed.radius_min = 1.5;
+  EXPECT_FALSE(validate(crossed)) << "radius_min must be below radius_max";
+  EXPECT_FALSE(parse_config("[[sensor]]\nradius_min = 1.5\n", "order.toml"));
+  const auto stats = parse_config("[gateway]\nstats_interval_s = -1.0\n", "stats.toml");
+  ASSERT_FALSE(stats);
+  EXPECT_NE(stats.error().message.find("'stats_interval_s' must be"), std::string::npos);
 }
 
 }  // namespace

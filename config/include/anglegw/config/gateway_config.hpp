@@ -27,6 +27,9 @@ enum class TurnUnknownPolicy : std::uint8_t {
   kReset,  // start again at turn 0, as on a first start (flagged once with TURN_UNKNOWN)
 };
 
+// Sensors a gateway serves at most (numbers 1 and 2; the shipped DBC has messages for both).
+inline constexpr int kMaxSensors = 2;
+
 struct SensorConfig {
   int number = 1;  // 1 or 2: selects the shipped DBC's message names (suffix _2 for sensor 2)
   bool enabled = true;
@@ -67,6 +70,11 @@ struct GatewayConfig {
   std::string log_level = "info";
   bool strict_dbc = false;
 };
+
+// Every value of a sensor's configuration within its key's range (the ranges of
+// docs/configuration.md); the error names the sensor and the key. The TOML reader checks the same
+// ranges with file:line:col; this is for configurations made otherwise (flags, code).
+[[nodiscard]] Result<void, Error> validate(const SensorConfig& sensor);
 
 // Parses a TOML file on top of `base` (keys not in the file keep base's values). Errors: kIo when
 // the file cannot be read, else kBadData with "file:line:col: message".
