@@ -4,15 +4,16 @@
 
 #include <algorithm>
 #include <limits>
+#include <optional>
 
 
 namespace anglegw::gateway {
 
 struct Gateway::Build {
+  config::GatewayConfig config;
   config::Binding binding;
   std::vector<SensorPipeline> pipelines;
   std::vector<std::filesystem::path> store_paths;
-  std::vector<calib::SensorCalibration> store_contents;
 };
 
 namespace {
@@ -35,10 +36,28 @@ Result<std::optional<calib::SensorCalibration>, Error> load_store(const std::fil
   return std::optional<calib::SensorCalibration>();
 }
 
+struct FdOutput {
+  int sensor = 0;
+  const protocol::BoundMessage* message = nullptr;
+};
+
+// The first output message of the binding that is CAN FD, if any.
+std::optional<FdOutput> fd_output(const config::Binding& binding) {
+  for (const auto& sensor : binding.sensors) {
+    for (auto slot : {protocol::MessageSlot::kAngleOut, protocol::MessageSlot::kGwStatus,
+                      protocol::MessageSlot::kCalibParams, protocol::MessageSlot::kCalibAck}) {
+      const auto* message = sensor.roles->message(slot);
+      if (message != nullptr && message->fd) return FdOutput{sensor.number, message};
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
   Build build;
+  build.config = config;
   auto binding = config::bind(config);
   if (!binding) return unexpected(binding.error());
   build.binding = std::move(binding.value());
@@ -49,7 +68,6 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
     if (!stored) return unexpected(stored.error());
     auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
     if (!pipeline) return unexpected(pipeline.error().with_context("sensor " + std::to_string(sensor.number)));
-    build.store_contents.push_back(pipeline->calibration_for_store());
     build.pipelines.push_back(std::move(pipeline.value()));
     build.store_paths.push_back(store);
   }
@@ -69,28 +87,35 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
 }
 
 Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayConfig& config, LogFunction log,
-                                                              bool persist) {
+                                                        bool persist) {
   auto built = build(config, log);
   if (!built) return unexpected(built.error());
   std::unique_ptr<Gateway> gateway(new Gateway());
-  gateway->config_ = config;
   gateway->log_ = std::move(log);
-  gateway->binding_ = std::move(built->binding);
-  gateway->pipelines_ = std::move(built->pipelines);
-  gateway->store_paths_ = built->store_paths;
-  gateway->posted_generation_.assign(gateway->pipelines_.size(), 0);
-  gateway->last_online_post_ns_.assign(gateway->pipelines_.size(), std::numeric_limits<std::int64_t>::min());
-  for (auto& pipeline : gateway->pipelines_) {
-    pipeline.set_save_function(persist ? &Gateway::save_pipeline : nullptr, gateway.get());
-  }
-  if (persist) {
-    gateway->store_writer_ =
-        std::make_unique<StoreWriter>(built->store_paths, std::move(built->store_contents), gateway->log_);
-  }
+  gateway->persist_ = persist;
+  gateway->install(std::move(built.value()));
   return gateway;
 }
 
-Gateway::~Gateway() = default;
+void Gateway::install(Build built) {
+  store_writer_.reset();  // joins the old worker (it writes what is pending): nothing in flight
+  config_ = std::move(built.config);
+  binding_ = std::move(built.binding);
+  pipelines_ = std::move(built.pipelines);
+  store_paths_ = built.store_paths;
+  posted_generation_.assign(pipelines_.size(), 0);
+  last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
+  std::vector<calib::SensorCalibration> contents;
+  for (auto& pipeline : pipelines_) {
+    pipeline.set_save_function(persist_ ? &Gateway::save_pipeline : nullptr, this);
+    contents.push_back(pipeline.calibration_for_store());
+  }
+  if (persist_) store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents), log_);
+}
+
+Gateway::~Gateway() {
+  if (unflushed_) flush_stores();
+}
 
 bool Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
   auto* gateway = static_cast<Gateway*>(context);
@@ -102,16 +127,18 @@ bool Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
   return false;
 }
 
-void Gateway::process(const protocol::Frame& frame, OutputBuffer& out) noexcept {
+void Gateway::process(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept {
+  unflushed_ = true;
   for (auto& pipeline : pipelines_) {
     if (pipeline.accepts(frame)) {
-      pipeline.on_frame(frame, out);
+      pipeline.on_frame(frame, now_ns, out);
       return;
     }
   }
 }
 
 void Gateway::tick(std::int64_t now_ns, OutputBuffer& out) noexcept {
+  unflushed_ = true;
   for (auto& pipeline : pipelines_) {
     if (pipeline.next_deadline_ns() <= now_ns || pipeline.next_deadline_ns() == std::numeric_limits<std::int64_t>::max()) {
       pipeline.on_tick(now_ns, out);
@@ -137,11 +164,17 @@ void Gateway::persist(std::int64_t now_ns) noexcept {
     if (!urgent && !interval_due) continue;
     if (!urgent) last_online_post_ns_[i] = now_ns;
     store_writer_->post(i, state);
+    ++store_posts_;
     posted_generation_[i] = state.generation;
   }
 }
 
 void Gateway::flush_stores() {
+  if (unflushed_) write_stores();
+}
+
+void Gateway::write_stores() {
+  unflushed_ = false;
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
     // The current state, not the last posted snapshot (which lags the angle by up to 30°).
@@ -151,27 +184,35 @@ void Gateway::flush_stores() {
   store_writer_->flush();
 }
 
-Result<void, Error> Gateway::reload(const config::GatewayConfig& config) {
-  flush_stores();  // the stores then hold the latest runtime state the new pipelines start from
+Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool output_can_fd) {
+  // The sockets are opened once: an interface change needs a restart.
+  if (config.iface_in != config_.iface_in) {
+    return unexpected(Error::usage("[gateway] iface_in: " + config_.iface_in + " -> " + config.iface_in +
+                                   " needs a restart (the input socket is open on " + config_.iface_in + ")"));
+  }
+  if (config.iface_out != config_.iface_out) {
+    return unexpected(Error::usage("[gateway] iface_out: " + config_.iface_out + " -> " + config.iface_out +
+                                   " needs a restart (the output socket is open on " + config_.iface_out + ")"));
+  }
+  // The stores as they are on disk now (a calibration written since start applies); the runtime
+  // state comes from the running pipelines, which are newer than any store.
   auto built = build(config, log_);
   if (!built) return unexpected(built.error());
-  for (std::size_t i = 0; i < built->pipelines.size(); ++i) {
-    for (const auto& previous : pipelines_) {
-      if (previous.sensor_number() == built->pipelines[i].sensor_number()) {
-        built->pipelines[i].adopt_runtime_state(previous);
-      }
+  if (!output_can_fd) {
+    if (const auto fd = fd_output(built->binding)) {
+      return unexpected(Error::usage("sensor " + std::to_string(fd->sensor) + ": roles." +
+                                     std::string(protocol::to_string(fd->message->slot)) + "_message: " +
+                                     fd->message->message->name + " is CAN FD but " + config_.iface_out +
+                                     " is classic CAN: needs another interface and a restart"));
     }
   }
-  const bool persist = store_writer_ != nullptr;
-  store_writer_.reset();  // joins the worker: nothing is being written while we swap
-  config_ = config;
-  binding_ = std::move(built->binding);
-  pipelines_ = std::move(built->pipelines);
-  store_paths_ = built->store_paths;
-  posted_generation_.assign(pipelines_.size(), 0);
-  last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
-  for (auto& pipeline : pipelines_) pipeline.set_save_function(persist ? &Gateway::save_pipeline : nullptr, this);
-  if (persist) store_writer_ = std::make_unique<StoreWriter>(built->store_paths, std::move(built->store_contents), log_);
+  for (auto& pipeline : built->pipelines) {
+    for (const auto& previous : pipelines_) {
+      if (previous.sensor_number() == pipeline.sensor_number()) pipeline.adopt(previous);
+    }
+  }
+  install(std::move(built.value()));
+  write_stores();  // the state under the new configuration (and store paths), at once
   return {};
 }
 
@@ -204,17 +245,9 @@ int Gateway::sensor_index_of_output(const protocol::Frame& frame) const noexcept
   return -1;
 }
 
-bool Gateway::any_fd_output() const noexcept {
-  for (const auto& sensor : binding_.sensors) {
-    for (std::size_t slot = 0; slot < protocol::kMessageSlotCount; ++slot) {
-      const auto* message = sensor.roles->message(static_cast<protocol::MessageSlot>(slot));
-      if (message && message->fd) return true;
-    }
-  }
-  return false;
-}
+bool Gateway::any_fd_output() const noexcept { return fd_output(binding_).has_value(); }
 
-std::string Gateway::stats_json(std::int64_t now_ns, const LinkStats* link) const {
+std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* link) const {
   nlohmann::json sensors = nlohmann::json::array();
   for (const auto& pipeline : pipelines_) {
     const PipelineCounters& c = pipeline.counters();
@@ -245,7 +278,7 @@ std::string Gateway::stats_json(std::int64_t now_ns, const LinkStats* link) cons
                        {"temperature_c", pipeline.temperature_c()},
                        {"input_period_ms", pipeline.input_period_ms()}});
   }
-  nlohmann::json line = {{"timestamp", static_cast<double>(now_ns) * 1e-9}, {"sensors", sensors}};
+  nlohmann::json line = {{"timestamp", static_cast<double>(wall_clock_ns) * 1e-9}, {"sensors", sensors}};
   if (link) {
     line["input"] = {{"interface", link->input_interface},
                      {"received", link->received},
@@ -254,10 +287,13 @@ std::string Gateway::stats_json(std::int64_t now_ns, const LinkStats* link) cons
     line["output"] = {{"interface", link->output_interface},
                       {"sent", link->sent},
                       {"send_dropped", link->send_dropped},
-                      {"send_retries", link->send_retries}};
+                      {"send_retries", link->send_retries},
+                      {"queue_dropped", link->queue_dropped},
+                      {"queued", link->queued}};
     line["link_transitions"] = link->link_transitions;
   }
   if (store_writer_) {
+    line["store_posts"] = store_posts_;
     line["store_writes"] = store_writer_->writes();
     line["store_failures"] = store_writer_->failures();
   }

@@ -328,5 +328,18 @@ TEST(Pipeline, TwoSensorsInOneGatewayStayApart) {
   EXPECT_LT(harness.angles[1].back().angle_deg, -80.0) << "sensor 2 turned the other way";
 }
 
+// A configuration made in code (as command-line flags make one) is checked when the pipeline is
+// created, every key against its range, not on the frame path.
+TEST(Pipeline, CreationRefusesAValueOutOfRangeNamingTheKey) {
+  test::TempDir dir;
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].rate_window_ms = 0.0;
+  auto gateway = Gateway::create(config, [](const std::string&, bool) {}, false);
+  ASSERT_FALSE(gateway);
+  EXPECT_EQ(gateway.error().kind, ErrorKind::kBadData);
+  EXPECT_NE(gateway.error().message.find("'rate_window_ms' must be in (0, 10000]"), std::string::npos)
+      << gateway.error().message;
+}
+
 }  // namespace
 }  // namespace anglegw::gateway

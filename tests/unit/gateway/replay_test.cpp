@@ -10,9 +10,11 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -272,6 +274,70 @@ TEST(Replay, FromStdinToStdoutGivesTheSameOutput) {
                               " --log-level error > " + piped.string() + " 2> " + err.string();
   ASSERT_EQ(run_shell(command), 0) << read_text(err);
   EXPECT_EQ(read_text(piped), read_text(out));
+}
+
+// Two sensors in cyclic mode with the same input: one tick makes 2 × (ANGLE_OUT + GW_STATUS + 7
+// CALIB_PARAMS pages while the online estimate changes) = 18 frames. Each sensor must publish the
+// same frames as the other, and none may be lost (seen: sensor 2 published 5 of the 7 pages).
+TEST(Replay, TwoCyclicSensorsWithTheSameInputPublishTheSameFrames) {
+  test::TempDir dir;
+  const fs::path input = dir / "two.log", output = dir / "out.log", stats = dir / "stats.json", err = dir / "err.txt";
+  const fs::path config = dir / "gateway.toml";
+  test::write_text(config, "[gateway]\ncalib = \"" + (dir / "calib.json").string() +
+                               "\"\n[[sensor]]\nnumber = 1\nmode = \"cyclic\"\n[[sensor]]\nnumber = 2\nmode = \"cyclic\"\n");
+  sim::SimulatorConfig one;  // uncalibrated sensors: the online estimate changes all the time
+  one.seed = 62;
+  one.duration_s = 3.0;
+  one.motion.kind = sim::MotionKind::kConstantSpeed;
+  one.motion.speed_deg_s = 180.0;
+  sim::SimulatorConfig two = one;
+  two.sensor = 2;
+  std::printf("two cyclic sensors: simulator seed %llu\n", static_cast<unsigned long long>(one.seed));
+  auto sim1 = test::make_simulator(one), sim2 = test::make_simulator(two);
+  {
+    auto writer = protocol::CandumpWriter::open(input.string());
+    ASSERT_TRUE(writer);
+    sim::SimFrame a, b;
+    while (sim1.next(a) && sim2.next(b)) {  // the same times: sensor 1's frame, then sensor 2's
+      ASSERT_TRUE(writer->write(a.frame, "vcan0"));
+      ASSERT_TRUE(writer->write(b.frame, "vcan0"));
+    }
+    ASSERT_TRUE(writer->close());
+  }
+  const std::string command = test::cli_path().string() + " run --replay " + input.string() + " --output " +
+                              output.string() + " --config " + config.string() + " --stats 1 > " + stats.string() +
+                              " 2> " + err.string();
+  ASSERT_EQ(run_shell(command), 0) << read_text(err);
+
+  config::GatewayConfig unused;
+  unused.calib_path = (dir / "unused.json").string();
+  test::GatewayHarness decoder(unused, false);
+  std::map<protocol::MessageSlot, std::array<std::vector<double>, 2>> pages;  // page numbers per sensor
+  std::map<protocol::MessageSlot, std::array<std::size_t, 2>> counts;
+  const std::array<protocol::MessageSlot, 3> slots{protocol::MessageSlot::kAngleOut, protocol::MessageSlot::kGwStatus,
+                                                   protocol::MessageSlot::kCalibParams};
+  for (const auto& record : read_log(output)) {
+    for (int sensor = 1; sensor <= 2; ++sensor) {
+      const auto& roles = decoder.roles(sensor);
+      for (const auto slot : slots) {
+        if (record.frame.id != roles.message(slot)->id) continue;
+        const auto s = static_cast<std::size_t>(sensor - 1);
+        ++counts[slot][s];
+        if (slot == protocol::MessageSlot::kCalibParams) {
+          pages[slot][s].push_back(roles.read(protocol::Role::kCalibPage, record.frame.payload()).value_or(-1));
+        }
+      }
+    }
+  }
+  for (const auto slot : slots) {
+    EXPECT_GT(counts[slot][0], 0u) << protocol::to_string(slot);
+    EXPECT_EQ(counts[slot][0], counts[slot][1]) << protocol::to_string(slot) << ": sensor 1 vs sensor 2";
+  }
+  EXPECT_EQ(pages[protocol::MessageSlot::kCalibParams][0], pages[protocol::MessageSlot::kCalibParams][1])
+      << "the same CALIB_PARAMS pages in the same order";
+  const auto j = nlohmann::json::parse(read_text(stats), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << read_text(stats);
+  for (const auto& sensor : j["sensors"]) EXPECT_EQ(sensor["dropped"].get<std::uint64_t>(), 0u) << sensor.dump();
 }
 
 TEST(Replay, MissingInputIsAnIoError) {

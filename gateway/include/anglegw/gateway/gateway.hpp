@@ -26,6 +26,8 @@ struct LinkStats {
   std::string input_interface, output_interface;
   std::uint64_t received = 0, kernel_dropped = 0, error_frames = 0, link_transitions = 0;
   std::uint64_t sent = 0, send_dropped = 0, send_retries = 0;
+  std::uint64_t queue_dropped = 0;  // oldest frames that gave way in the loop's full output queue
+  std::uint64_t queued = 0;         // frames waiting for the bus now
 };
 
 class Gateway {
@@ -39,18 +41,24 @@ class Gateway {
   ~Gateway();
 
   // Routes one input frame; appends what it produced to `out`. Frames for no sensor are ignored.
-  void process(const protocol::Frame& frame, OutputBuffer& out) noexcept;
+  // `now_ns`: the loop's clock (SensorPipeline::on_frame); a replay's frame is its own time.
+  void process(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept;
+  void process(const protocol::Frame& frame, OutputBuffer& out) noexcept { process(frame, frame.timestamp_ns, out); }
   // Cyclic frames due at now_ns, of every pipeline.
   void tick(std::int64_t now_ns, OutputBuffer& out) noexcept;
   [[nodiscard]] std::int64_t next_deadline_ns() const noexcept;
   // Posts changed state to the store writer (urgent changes at once, the online state at the
   // persist interval); call after process()/tick(). Cheap when nothing changed.
   void persist(std::int64_t now_ns) noexcept;
-  // Writes everything now and waits (shutdown).
+  // Writes everything now and waits, when anything ran since the last flush (shutdown; the
+  // destructor does it too).
   void flush_stores();
-  // SIGHUP: rebuilds the pipelines from a new config and the stores, keeping their runtime state.
-  // On failure the running gateway is unchanged and the error is returned.
-  [[nodiscard]] Result<void, Error> reload(const config::GatewayConfig& config);
+  // SIGHUP: rebuilds the pipelines from a new configuration and the stores on disk and carries each
+  // sensor's runtime state over (SensorPipeline::adopt): every changed key applies. A key that needs
+  // a restart refuses the whole reload, naming it: [gateway] iface_in and iface_out (the sockets),
+  // and a CAN FD output message when the output interface is classic (`output_can_fd` false). On
+  // failure the running gateway is unchanged and the error is returned.
+  [[nodiscard]] Result<void, Error> reload(const config::GatewayConfig& config, bool output_can_fd = true);
 
   void set_bus_state(BusStateValue state) noexcept;
   void add_dropped(std::size_t sensor_index, std::uint64_t frames) noexcept;
@@ -63,13 +71,16 @@ class Gateway {
   [[nodiscard]] const config::GatewayConfig& config() const { return config_; }
   [[nodiscard]] bool any_fd_output() const noexcept;
   // One JSON object (a line) with every counter: for --stats.
-  [[nodiscard]] std::string stats_json(std::int64_t now_ns, const LinkStats* link = nullptr) const;
+  [[nodiscard]] std::string stats_json(std::int64_t wall_clock_ns, const LinkStats* link = nullptr) const;
 
  private:
   Gateway() = default;
   struct Build;
   [[nodiscard]] static Result<Build, Error> build(const config::GatewayConfig& config, const LogFunction& log);
+  // Takes a build: its binding, pipelines and stores, a new store writer seeded with their state.
+  void install(Build built);
   static bool save_pipeline(void* context, const SensorPipeline& pipeline);
+  void write_stores();
 
   config::GatewayConfig config_;
   LogFunction log_;
@@ -79,6 +90,9 @@ class Gateway {
   std::vector<std::uint64_t> posted_generation_;
   std::vector<std::int64_t> last_online_post_ns_;
   std::unique_ptr<StoreWriter> store_writer_;
+  bool persist_ = true;
+  std::uint64_t store_posts_ = 0;  // states posted to the store writer (--stats store_posts)
+  bool unflushed_ = false;  // frames or ticks since the last flush_stores()
 };
 
 }  // namespace anglegw::gateway

@@ -22,6 +22,8 @@ class TurnTracker {
  public:
   explicit TurnTracker(config::TurnUnknownPolicy policy = config::TurnUnknownPolicy::kHold) : policy_(policy) {}
 
+  // A reload's policy (the rest of the state carries on).
+  void set_policy(config::TurnUnknownPolicy policy) { policy_ = policy; }
   // A restored state from the store: the next update() checks the ±90° rule against it.
   void restore(const TurnState& state);
   // After an input gap too long to trust continuity: the next update() re-checks the ±90° rule.

@@ -174,6 +174,15 @@ class E2eChecker {
 
   // Forget the counter history: the next accepted frame is kInitial. Counters are kept.
   void reset() noexcept { has_last_ = false; }
+  // A checker built from a new configuration (a reload) continues `previous`: its counts, and its
+  // counter history when both read the same counter field (else the next frame is kInitial).
+  void adopt_history(const E2eChecker& previous) noexcept {
+    counters_ = previous.counters_;
+    const bool same_counter = previous.config_.counter == config_.counter;
+    has_last_ = previous.has_last_ && same_counter;
+    last_counter_ = previous.last_counter_;
+    last_timestamp_ns_ = previous.last_timestamp_ns_;
+  }
   void clear_counters() noexcept { counters_ = {}; }
 
   [[nodiscard]] const E2eCounters& counters() const noexcept { return counters_; }
@@ -230,6 +239,7 @@ class InputErrorHold {
   }
   void clear() noexcept { armed_ = false; }
   [[nodiscard]] std::int64_t hold_ns() const noexcept { return hold_ns_; }
+  void set_hold_ns(std::int64_t hold_ns) noexcept { hold_ns_ = hold_ns; }
 
  private:
   std::int64_t hold_ns_;
