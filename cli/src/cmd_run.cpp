@@ -1,11 +1,8 @@
 // anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a candump log.
 
-#include <pthread.h>
-
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include <csignal>
 #include <memory>
 #include <optional>
 #include <string>
@@ -80,16 +77,6 @@ void run_command(const RunFlags& flags, Outcome& outcome) {
   if (!config) throw CliError(config.error());
   const bool replay = !flags.replay.empty();
   if (spdlog::get("anglegw") == nullptr) setup_logging(config->log_level);
-  if (!replay) {
-    // Block the signals before any thread starts, so the store writer never takes SIGTERM and
-    // the event loop's signalfd sees them all.
-    sigset_t signals;
-    sigemptyset(&signals);
-    sigaddset(&signals, SIGTERM);
-    sigaddset(&signals, SIGINT);
-    sigaddset(&signals, SIGHUP);
-    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  }
   auto log = [](const std::string& message, bool error) {
     if (error) spdlog::warn("{}", message);
     else spdlog::info("{}", message);
@@ -114,7 +101,6 @@ void run_command(const RunFlags& flags, Outcome& outcome) {
     return;
   }
   gateway::LiveOptions options;
-  options.stats_interval_s = config->stats_interval_s;
   options.duration_s = flags.duration_s;
   options.reload_config = [flags]() { return resolve_config(flags); };
   auto summary = gateway::run_live(*gw.value(), options);

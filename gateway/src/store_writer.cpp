@@ -1,5 +1,9 @@
 #include "anglegw/gateway/store_writer.hpp"
 
+#include <pthread.h>
+
+#include <csignal>
+
 namespace anglegw::gateway {
 
 StoreWriter::StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial,
@@ -10,7 +14,13 @@ StoreWriter::StoreWriter(std::vector<std::filesystem::path> paths, std::vector<c
     slots_[i].path = std::move(paths[i]);
     if (i < initial.size()) slots_[i].content = std::move(initial[i]);
   }
+  // The worker never takes a signal: it starts with all of them blocked (a thread inherits the
+  // mask), whatever the caller blocked, so SIGTERM/SIGINT/SIGHUP reach the event loop's signalfd.
+  sigset_t all, previous;
+  sigfillset(&all);
+  pthread_sigmask(SIG_BLOCK, &all, &previous);
   worker_ = std::thread([this] { run(); });
+  pthread_sigmask(SIG_SETMASK, &previous, nullptr);
 }
 
 StoreWriter::~StoreWriter() {

@@ -214,6 +214,19 @@ struct Transport::Impl {
     return {index, (ifr.ifr_flags & IFF_UP) != 0};
   }
 
+  // options.filters (or nothing, or everything when there are none) on socket `fd`.
+  bool apply_filters(int fd) const {
+    if (options.receive_nothing) return ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0) == 0;
+    std::vector<can_filter> kernel(std::max<std::size_t>(options.filters.size(), 1));  // {0, 0}: every frame
+    for (std::size_t i = 0; i < options.filters.size(); ++i) {
+      const KernelCanFilter k = to_kernel_filter(options.filters[i]);
+      kernel[i].can_id = k.can_id;
+      kernel[i].can_mask = k.can_mask;
+    }
+    return ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, kernel.data(),
+                        static_cast<socklen_t>(kernel.size() * sizeof(can_filter))) == 0;
+  }
+
   Result<void, TransportError> open_socket(int ifindex) {
     const std::string_view name = options.interface;
     int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
@@ -232,19 +245,7 @@ struct Transport::Impl {
     if (fd_enabled && ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &one, sizeof one) != 0)
       return fail("setsockopt(CAN_RAW_FD_FRAMES)");
     // Filters before bind, so that nothing unfiltered is queued in between.
-    if (options.receive_nothing) {
-      if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0) != 0) return fail("setsockopt(CAN_RAW_FILTER)");
-    } else if (!options.filters.empty()) {
-      std::vector<can_filter> kernel(options.filters.size());
-      for (std::size_t i = 0; i < options.filters.size(); ++i) {
-        const KernelCanFilter k = to_kernel_filter(options.filters[i]);
-        kernel[i].can_id = k.can_id;
-        kernel[i].can_mask = k.can_mask;
-      }
-      if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, kernel.data(),
-                       static_cast<socklen_t>(kernel.size() * sizeof(can_filter))) != 0)
-        return fail("setsockopt(CAN_RAW_FILTER)");
-    }
+    if (!apply_filters(fd)) return fail("setsockopt(CAN_RAW_FILTER)");
     if (options.receive_error_frames) {
       const can_err_mask_t mask = options.error_mask & CAN_ERR_MASK;
       if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &mask, sizeof mask) != 0)
@@ -457,7 +458,9 @@ struct Transport::Impl {
     return {};
   }
 
-  Result<std::size_t, TransportError> send(std::span<const Frame> frames) {
+  // `wait`: on ENOBUFS/EAGAIN retry within the budget, then drop and count the rest; else return
+  // at the first refusal with the rest untouched (the caller's).
+  Result<std::size_t, TransportError> send(std::span<const Frame> frames, bool wait) {
     for (const Frame& frame : frames) {
       auto valid = validate(frame);
       if (!valid) return unexpected(valid.error());
@@ -498,6 +501,7 @@ struct Transport::Impl {
       const int error = sent < 0 ? errno : EAGAIN;
       if (error == EINTR) continue;
       if (error == ENOBUFS || error == EAGAIN || error == EWOULDBLOCK) {
+        if (!wait) return pos;
         const std::int64_t now_us = monotonic_us();
         if (deadline < 0) deadline = now_us + options.send_retry_budget_us;
         const std::int64_t remaining = deadline - now_us;
@@ -579,7 +583,21 @@ Result<std::size_t, TransportError> Transport::receive_wait(std::span<Frame> out
   return impl_->receive(out);
 }
 
-Result<std::size_t, TransportError> Transport::send_batch(std::span<const Frame> frames) { return impl_->send(frames); }
+Result<std::size_t, TransportError> Transport::send_batch(std::span<const Frame> frames) {
+  return impl_->send(frames, true);
+}
+
+Result<std::size_t, TransportError> Transport::send_without_waiting(std::span<const Frame> frames) {
+  return impl_->send(frames, false);
+}
+
+Result<void, TransportError> Transport::set_filters(std::vector<CanFilter> filters) {
+  impl_->options.filters = std::move(filters);
+  if (impl_->sock >= 0 && !impl_->apply_filters(impl_->sock)) {
+    return unexpected(system_error(TransportErrorCode::kSocket, impl_->options.interface, "setsockopt(CAN_RAW_FILTER)", errno));
+  }
+  return {};
+}
 
 LinkState Transport::poll_link() {
   impl_->check_link();

@@ -128,6 +128,12 @@ class Transport {
   // link is not up. Frames are validated first; an invalid one fails the call with nothing sent.
   [[nodiscard]] Result<std::size_t, TransportError> send_batch(std::span<const Frame> frames);
   [[nodiscard]] Result<std::size_t, TransportError> send(const Frame& frame) { return send_batch({&frame, 1}); }
+  // For an event loop: sends what the kernel takes now and never waits. Returns how many were
+  // accepted; on ENOBUFS/EAGAIN the rest stay the caller's (not counted), to send later. While the
+  // link is not up they are dropped and counted, as by send_batch() (link_state() says so).
+  [[nodiscard]] Result<std::size_t, TransportError> send_without_waiting(std::span<const Frame> frames);
+  // Replaces the receive filters (TransportOptions::filters), now and for every reopen.
+  [[nodiscard]] Result<void, TransportError> set_filters(std::vector<CanFilter> filters);
 
   // Re-checks the link now (also done inside receive_batch when fd() signals); returns the state.
   LinkState poll_link();
