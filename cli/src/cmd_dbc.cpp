@@ -284,7 +284,7 @@ void register_dbc(CLI::App& app, Outcome& outcome) {
   CLI::App* dump = cmd->add_subcommand("dump", "Print the DBC model as JSON");
   dump->add_option("FILE", *dump_file, "DBC file")->required();
   add_load_flags(dump, dump_flags);
-  dump->callback([=, &outcome] {
+  dump->callback([=] {
     const Database db = load_or_throw(*dump_file, *dump_flags);
     std::printf("%s\n", dump_json(db).c_str());
   });
