@@ -282,11 +282,9 @@ void EventLoop::on_input() {
       break;
     }
     if (count.value() == 0) break;
-    std::int64_t newest_rx_ns = 0;
-    for (std::size_t i = 0; i < count.value(); ++i) newest_rx_ns = std::max(newest_rx_ns, received_[i].timestamp_ns);
     wake_ns_ = monotonic_ns();
     have_wake_time_ = true;
-    frame_times_.begin_batch(wake_ns_, newest_rx_ns);
+    frame_times_.begin_batch(wake_ns_);
     for (std::size_t i = 0; i < count.value(); ++i) {
       gateway_.process(received_[i], frame_times_.loop_time(received_[i].timestamp_ns), out_);
       queue_outputs();

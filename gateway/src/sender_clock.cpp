@@ -37,7 +37,7 @@ void SenderClock::advance(const protocol::E2eResult& e2e, bool has_counter, std:
   } else {
     sender_time_ns_ += std::max(rx_interval_ns, input_period_ns_);
   }
-  if (!first && !period_measured_) startup_interval_ns_ = std::max(startup_interval_ns_, now_interval_ns);
+  if (!first && !period_measured_) startup_interval_ns_ = std::max(startup_interval_ns_, rx_interval_ns);
   measure(continuous, steps, first ? -1 : rx_interval_ns, rx_ns);
   last_rx_ns_ = rx_ns;
   last_now_ns_ = now_ns;

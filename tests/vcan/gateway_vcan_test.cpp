@@ -15,7 +15,11 @@
 #include <nlohmann/json.hpp>
 
 #include <array>
+#include <cerrno>
 #include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -249,9 +253,10 @@ class GatewayVcan : public anglegw::test::VcanTest {
 
   // Starts `anglegw run --iface-in vcan0 --iface-out vcan1 --calib STORE --stats 0.5 ...` and waits
   // until its event loop runs.
-  std::unique_ptr<Process> start_gateway(const std::vector<std::string>& extra = {}) {
+  std::unique_ptr<Process> start_gateway(const std::vector<std::string>& extra = {}, bool stats_flag = true) {
     std::vector<std::string> argv{cli(), "run", "--iface-in", "vcan0", "--iface-out", "vcan1", "--calib",
-                                  store().string(), "--stats", "0.5"};
+                                  store().string()};
+    if (stats_flag) argv.insert(argv.end(), {"--stats", "0.5"});
     argv.insert(argv.end(), extra.begin(), extra.end());
     auto gateway = std::make_unique<Process>(argv, dir_ / "gateway.out", dir_ / "gateway.err");
     const bool up = anglegw::test::wait_until(
@@ -633,6 +638,113 @@ TEST_F(GatewayVcan, SighupReloadsWithoutLosingFrames) {
     EXPECT_NEAR(a.angle_deg, -70.0, 0.1);
   }
   EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+}
+
+// A step of the wall clock, for real: inside User-Mode Linux the test may set CLOCK_REALTIME (its
+// own kernel's), by an hour; on a native vcan host by two seconds, given back at once after.
+std::int64_t clock_step_ns() { return std::getenv("ANGLEGW_IN_UML") != nullptr ? 3'600'000'000'000 : 2'000'000'000; }
+
+bool step_wall_clock(std::int64_t delta_ns) {
+  timespec now{};
+  ::clock_gettime(CLOCK_REALTIME, &now);
+  const std::int64_t stepped = std::int64_t{now.tv_sec} * 1'000'000'000 + now.tv_nsec + delta_ns;
+  const timespec to{static_cast<time_t>(stepped / 1'000'000'000), static_cast<long>(stepped % 1'000'000'000)};
+  return ::clock_settime(CLOCK_REALTIME, &to) == 0;
+}
+
+// NTP steps the wall clock back, then forward: the cyclic ANGLE_OUT go on at their rate, valid,
+// and nothing looks like an input gap (the loop schedules and measures gaps on CLOCK_MONOTONIC).
+TEST_F(GatewayVcan, WallClockStepsNeitherStopTheCyclicFramesNorLookLikeAGap) {
+  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+  // Cyclic ANGLE_OUT every 10 ms; limits that the sender's stalls on one loaded UML CPU stay
+  // within (a silence of 15.5 input cycles resyncs; an hour does).
+  write_file(dir_ / "cyclic.toml",
+             "[[sensor]]\nmode = \"cyclic\"\nstale_timeout_cycles = 40.0\ncounter_max_delta = 14\n");
+  auto gateway = start_gateway({"--config", (dir_ / "cyclic.toml").string()});
+  const std::int64_t step_ns = clock_step_ns();
+  std::printf("wall-clock step: %lld s back at 1.0 s, forward at 2.0 s\n", static_cast<long long>(step_ns / 1'000'000'000));
+  int phase = 0;
+  const Traffic traffic = drive(3.0, 25.0, [&](double t_s, anglegw::protocol::Transport&) {
+    if (phase == 0 && t_s >= 1.0) {
+      EXPECT_TRUE(step_wall_clock(-step_ns)) << std::strerror(errno);
+      phase = 1;
+    } else if (phase == 1 && t_s >= 2.0) {
+      EXPECT_TRUE(step_wall_clock(step_ns)) << std::strerror(errno);
+      phase = 2;
+    }
+  });
+  ASSERT_EQ(phase, 2);
+  EXPECT_TRUE(gateway->running());
+  EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+  Codec codec;
+  std::size_t angles = 0, valid = 0, flagged = 0;
+  for (const auto& f : traffic.received) {
+    if (f.id != kAngleOut) continue;
+    ++angles;
+    const auto a = codec.decode(f);
+    valid += a.valid ? 1 : 0;
+    flagged += (a.input_error || a.turn_unknown) ? 1 : 0;
+  }
+  std::printf("%zu cyclic ANGLE_OUT over 3 s of input and 0.8 s after, %zu valid, %zu flagged\n", angles, valid,
+              flagged);
+  EXPECT_GE(angles, 360u) << "one per 10 ms of the loop's clock, through both steps";
+  EXPECT_GE(valid, 290u) << "valid while the input runs (stale 200 ms after it stopped)";
+  EXPECT_EQ(flagged, 0u) << "no INPUT_ERROR (resync) and no TURN_UNKNOWN";
+  const auto j = last_stats(dir_ / "gateway.out")["sensors"][0];
+  EXPECT_EQ(j["resync"].get<int>(), 0) << j.dump();
+  EXPECT_EQ(j["received"].get<std::size_t>(), traffic.sent);
+}
+
+// The loop's own keys apply at a SIGHUP: stats_interval_s (lines come faster) and log_level
+// (info lines stop).
+TEST_F(GatewayVcan, SighupAppliesStatsIntervalAndLogLevel) {
+  write_file(dir_ / "gateway.toml", "[gateway]\nstats_interval_s = 0.5\nlog_level = \"info\"\n");
+  auto gateway = start_gateway({"--config", (dir_ / "gateway.toml").string()}, /*stats_flag=*/false);
+  const auto stats_lines = [&] {
+    std::istringstream text(read_text(dir_ / "gateway.out"));
+    std::size_t lines = 0;
+    for (std::string line; std::getline(text, line);) lines += !line.empty() && line[0] == '{' ? 1 : 0;
+    return lines;
+  };
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  const std::size_t before = stats_lines();
+  write_file(dir_ / "gateway.toml", "[gateway]\nstats_interval_s = 0.1\nlog_level = \"warn\"\n");
+  gateway->signal(SIGHUP);
+  ASSERT_TRUE(anglegw::test::wait_until(
+      [&] { return read_text(dir_ / "gateway.err").find("SIGHUP") != std::string::npos; }, std::chrono::milliseconds(5000)));
+  const std::size_t at_reload = stats_lines();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  const std::size_t after = stats_lines() - at_reload;
+  EXPECT_EQ(gateway->stop(SIGTERM), 0);
+  const std::string log = read_text(dir_ / "gateway.err");
+  std::printf("stats lines: %zu in 2 s at 0.5 s, %zu in 2 s at 0.1 s\n", before, after);
+  EXPECT_LE(before, 5u);
+  EXPECT_GE(after, 3 * std::max<std::size_t>(before, 1)) << "the new stats_interval_s";
+  EXPECT_EQ(log.find("reload refused"), std::string::npos) << log;
+  EXPECT_NE(log.find("[info] running:"), std::string::npos) << "info before the reload";
+  EXPECT_EQ(log.find("[info] signal 15: stopping"), std::string::npos) << "no info at warn level\n" << log;
+}
+
+// A reload that changes a key needing a restart is refused, naming it, and the gateway keeps
+// running on its configuration.
+TEST_F(GatewayVcan, SighupRefusesAnInterfaceChangeNamingTheKey) {
+  // The interfaces from the file (flags would override it at every reload).
+  write_file(dir_ / "gateway.toml", "[gateway]\niface_in = \"vcan0\"\niface_out = \"vcan1\"\n");
+  std::vector<std::string> argv{cli(), "run", "--config", (dir_ / "gateway.toml").string(), "--calib", store().string()};
+  auto gateway = std::make_unique<Process>(argv, dir_ / "gateway.out", dir_ / "gateway.err");
+  ASSERT_TRUE(anglegw::test::wait_until(
+      [&] { return read_text(dir_ / "gateway.err").find("running:") != std::string::npos || !gateway->running(); },
+      std::chrono::milliseconds(15000)));
+  write_file(dir_ / "gateway.toml", "[gateway]\niface_in = \"vcan1\"\niface_out = \"vcan1\"\n");
+  gateway->signal(SIGHUP);
+  ASSERT_TRUE(anglegw::test::wait_until(
+      [&] { return read_text(dir_ / "gateway.err").find("reload refused") != std::string::npos; },
+      std::chrono::milliseconds(5000)))
+      << read_text(dir_ / "gateway.err");
+  EXPECT_NE(read_text(dir_ / "gateway.err").find("[gateway] iface_in"), std::string::npos);
+  EXPECT_TRUE(gateway->running()) << "refused: still running";
+  EXPECT_EQ(gateway->stop(SIGTERM), 0);
 }
 
 }  // namespace

@@ -113,28 +113,39 @@ TEST(WallClockStep, BackwardsInEventModeToo) {
   EXPECT_LT(run.max_rate_after_step, 95.0);
 }
 
-TEST(FrameTimes, ABunchedBatchKeepsItsSpacingAndEndsAtTheWakeUp) {
+constexpr std::int64_t kWall = 1'700'000'000'000'000'000;  // receive times (CLOCK_REALTIME)
+constexpr std::int64_t kMono = 10'000'000'000;               // the loop's clock
+
+TEST(FrameTimes, TheKernelsIntervalsWhateverTheReadLatency) {
   FrameTimes times;
-  // Four frames received 1 ms apart, read together 0.3 ms after the last one.
-  times.begin_batch(/*now*/ 10'000'300'000, /*newest rx*/ 1'700'000'000'003'000'000);
-  EXPECT_EQ(times.loop_time(1'700'000'000'000'000'000), 10'000'300'000 - 3'000'000);
-  EXPECT_EQ(times.loop_time(1'700'000'000'001'000'000), 10'000'300'000 - 2'000'000);
-  EXPECT_EQ(times.loop_time(1'700'000'000'003'000'000), 10'000'300'000);
+  times.begin_batch(kMono);
+  EXPECT_EQ(times.loop_time(kWall), kMono);
+  // Four frames received 1 ms apart, read together 25 ms after the last one (a slow wake-up).
+  times.begin_batch(kMono + 29'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 1'000'000), kMono + 1'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 2'000'000), kMono + 2'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 4'000'000), kMono + 4'000'000) << "the latency is no gap";
+  // A little ahead of the loop's clock (the first frame was read late): still the kernel's interval.
+  times.begin_batch(kMono + 4'500'000);
+  EXPECT_EQ(times.loop_time(kWall + 5'000'000), kMono + 5'000'000);
 }
 
-TEST(FrameTimes, AStepInsideABatchNeverMovesTimeBackOrPastTheWakeUp) {
+TEST(FrameTimes, AWallClockStepIsOneIntervalOutOfRange) {
   FrameTimes times;
-  times.begin_batch(20'000'000'000, 1'700'000'000'000'000'000);
-  EXPECT_EQ(times.loop_time(1'700'000'000'000'000'000), 20'000'000'000);
-  // Next batch: the wall clock stepped back an hour between its two frames.
-  times.begin_batch(20'002'000'000, 1'700'000'000'002'000'000);
-  const std::int64_t first = times.loop_time(1'700'000'000'002'000'000);
-  const std::int64_t second = times.loop_time(1'700'000'000'002'000'000 - kHourNs);
-  EXPECT_EQ(first, 20'002'000'000);
-  EXPECT_EQ(second, first) << "clamped to the previous frame's time";
-  // And forward: a frame an hour "ahead" is at most now.
-  times.begin_batch(20'004'000'000, 1'700'000'000'004'000'000);
-  EXPECT_EQ(times.loop_time(1'700'000'000'004'000'000 + kHourNs), 20'004'000'000);
+  times.begin_batch(kMono);
+  EXPECT_EQ(times.loop_time(kWall), kMono);
+  // Back an hour: that interval counts as none, the next ones as the kernel says.
+  times.begin_batch(kMono + 6'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 1'000'000 - kHourNs), kMono);
+  EXPECT_EQ(times.loop_time(kWall + 2'000'000 - kHourNs), kMono + 1'000'000);
+  // Forward an hour: at most what really passed (now), then the kernel's intervals again.
+  times.begin_batch(kMono + 8'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 3'000'000 + kHourNs), kMono + 8'000'000);
+  times.begin_batch(kMono + 10'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 4'000'000 + kHourNs), kMono + 9'000'000);
+  // And never more than a second behind the loop's clock.
+  times.begin_batch(kMono + 5'000'000'000);
+  EXPECT_EQ(times.loop_time(kWall + 5'000'000 + kHourNs), kMono + 4'000'000'000);
 }
 
 protocol::Frame frame_with(std::uint32_t id) {

@@ -5,10 +5,11 @@
 // stores without dropping frames). One handler per source; nothing in the loop sleeps or waits
 // for the bus: output waits in an OutputQueue (output_queue.hpp).
 //
-// Time: the loop reads CLOCK_MONOTONIC once per received batch and per other wake-up, for the
-// schedules and every gap and timeout; the kernel's receive timestamps (CLOCK_REALTIME) stay on
-// the frames for the sender-clock estimate. A step of the wall clock (NTP) therefore neither stops
-// the cyclic frames nor looks like an input gap.
+// Time: schedules, gaps and timeouts run on CLOCK_MONOTONIC, read once per received batch and per
+// other wake-up; each frame's loop time follows the kernel's receive-time intervals, bounded by it
+// (FrameTimes, output_queue.hpp), while the receive timestamps (CLOCK_REALTIME) stay on the frames for the
+// sender-clock estimate. A step of the wall clock (NTP) therefore neither stops the cyclic frames
+// nor looks like an input gap.
 
 #include <cstddef>
 #include <cstdint>

@@ -54,26 +54,34 @@ class OutputQueue {
   std::size_t begin_ = 0, end_ = 0;
 };
 
-// The loop's time of each received frame. The loop reads CLOCK_MONOTONIC once per batch it
-// receives; the batch's newest frame counts as received then, and every other frame keeps its
-// kernel receive-time distance to it (bunched deliveries keep their spacing). The result is never
-// later than the read and never before the previous frame, so a wall-clock step between two frames
-// of one batch cannot move loop time backwards or ahead of now.
+// The loop's time of each received frame, on CLOCK_MONOTONIC. Frame to frame it moves by the
+// kernel's receive-time interval (CLOCK_REALTIME stamps), so neither a slow wake-up nor a bunched
+// read looks like a gap and a live run equals its replay. Against the loop's clock, read once per
+// received batch: a frame more than 50 ms ahead of it (more than any read latency) means the wall
+// clock stepped forward, and takes the loop's time (no more than really passed); a frame before
+// the previous one (a step back) takes the previous one's time; and none lags more than a second.
+// A step therefore neither stops the schedules nor fakes a silence.
 class FrameTimes {
  public:
-  void begin_batch(std::int64_t now_ns, std::int64_t newest_rx_ns) noexcept {
-    now_ns_ = now_ns;
-    offset_ns_ = now_ns - newest_rx_ns;
-  }
+  static constexpr std::int64_t kMaxLeadNs = 50'000'000;
+  static constexpr std::int64_t kMaxLagNs = 1'000'000'000;
+
+  void begin_batch(std::int64_t monotonic_now_ns) noexcept { now_ns_ = monotonic_now_ns; }
   [[nodiscard]] std::int64_t loop_time(std::int64_t rx_ns) noexcept {
-    last_ns_ = std::clamp(rx_ns + offset_ns_, std::min(last_ns_, now_ns_), now_ns_);
-    return last_ns_;
+    std::int64_t time_ns = started_ ? last_ns_ + (rx_ns - last_rx_ns_) : now_ns_;
+    if (time_ns > now_ns_ + kMaxLeadNs) time_ns = now_ns_;
+    if (started_) time_ns = std::max({time_ns, last_ns_, now_ns_ - kMaxLagNs});
+    started_ = true;
+    last_ns_ = time_ns;
+    last_rx_ns_ = rx_ns;
+    return time_ns;
   }
 
  private:
   std::int64_t now_ns_ = 0;
-  std::int64_t offset_ns_ = 0;
   std::int64_t last_ns_ = 0;
+  std::int64_t last_rx_ns_ = 0;
+  bool started_ = false;
 };
 
 }  // namespace anglegw::gateway
