@@ -501,7 +501,10 @@ struct Transport::Impl {
       const int error = sent < 0 ? errno : EAGAIN;
       if (error == EINTR) continue;
       if (error == ENOBUFS || error == EAGAIN || error == EWOULDBLOCK) {
-        if (!wait) return pos;
+        if (!wait) {
+          ++counters.send_retries;  // the caller sends the rest again later
+          return pos;
+        }
         const std::int64_t now_us = monotonic_us();
         if (deadline < 0) deadline = now_us + options.send_retry_budget_us;
         const std::int64_t remaining = deadline - now_us;

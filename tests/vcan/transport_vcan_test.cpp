@@ -352,6 +352,39 @@ TEST_F(TransportVcan, EnobufsBackPressureRetriesThenCountsDropsWithoutSpinning) 
   EXPECT_EQ(rx.counters().kernel_dropped, 0u);
 }
 
+// The event loop's send: what the qdisc refuses stays the caller's (neither waited for nor
+// dropped), and a later call sends it; every frame arrives exactly once, in order.
+TEST_F(TransportVcan, SendWithoutWaitingLeavesTheRefusedFramesToTheCaller) {
+  will_use_tc();
+  ASSERT_EQ(shell("tc qdisc add dev vcan0 root tbf rate 100kbit burst 1000 latency 5ms"), 0);
+  TransportOptions rx_options = options_for("vcan0");
+  rx_options.receive_buffer_bytes = 8 << 20;
+  Transport rx = open_or_fail(rx_options);
+  Transport tx = open_or_fail(sender_for("vcan0"));
+  constexpr std::size_t kFrames = 600;
+  std::vector<Frame> frames;
+  for (std::size_t i = 0; i < kFrames; ++i) frames.push_back(make_frame(0x322, false, 8, static_cast<std::uint8_t>(i)));
+  std::size_t next = 0, calls = 0, short_calls = 0;
+  while (next < kFrames && calls < 100'000) {
+    auto sent = tx.send_without_waiting(std::span<const Frame>(frames).subspan(next));
+    ASSERT_TRUE(sent) << sent.error().message;
+    if (next + *sent < kFrames) ++short_calls;
+    next += *sent;
+    ++calls;
+    if (*sent == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));  // the test's own pause
+  }
+  const auto& c = tx.counters();
+  std::printf("send_without_waiting: %zu calls, %zu refused part of the batch, %llu retries counted\n", calls,
+              short_calls, static_cast<unsigned long long>(c.send_retries));
+  ASSERT_EQ(next, kFrames) << "all sent, eventually";
+  EXPECT_GT(short_calls, 0u) << "the qdisc pushed back";
+  EXPECT_EQ(c.send_dropped, 0u) << "nothing dropped: the refused frames were the caller's";
+  EXPECT_EQ(c.sent, kFrames);
+  const auto got = receive_n(rx, kFrames, 5000);
+  ASSERT_EQ(got.size(), kFrames);
+  for (std::size_t i = 0; i < kFrames; ++i) ASSERT_EQ(got[i].data[0], static_cast<std::uint8_t>(i)) << "frame " << i;
+}
+
 TEST_F(TransportVcan, LinkDownThenUpIsSurvivedWithoutReopening) {
   Transport rx = open_or_fail(options_for("vcan0"));
   Transport tx = open_or_fail(sender_for("vcan0"));

@@ -95,7 +95,7 @@ struct TransportCounters {
   std::uint64_t received = 0;         // frames returned (including error frames)
   std::uint64_t sent = 0;             // frames the kernel accepted
   std::uint64_t send_dropped = 0;     // frames given up after the retry budget or while link not up
-  std::uint64_t send_retries = 0;     // ENOBUFS/EAGAIN waits
+  std::uint64_t send_retries = 0;     // ENOBUFS/EAGAIN: waits (send_batch) or refusals to send again later
   std::uint64_t kernel_dropped = 0;   // receive-queue overflows reported by SO_RXQ_OVFL (all sockets opened)
   std::uint64_t error_frames = 0;     // error frames received
   std::uint64_t link_transitions = 0; // link state changes
