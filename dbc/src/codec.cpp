@@ -24,13 +24,13 @@ namespace {
 __extension__ using Int128 = __int128;
 __extension__ using Uint128 = unsigned __int128;
 
-enum Conversion : std::uint8_t {
-  kIdentity,     // integer raw is the physical value
-  kIntLinear,    // exact integer raw * factor + offset
-  kDoubleLinear, // double(raw) * factor + offset
-  kFloatIdentity,
-  kFloatLinear,
-};
+using detail::Conversion;
+using detail::kDoubleLinear;
+using detail::kFloatIdentity;
+using detail::kFloatLinear;
+using detail::kIdentity;
+using detail::kIntLinear;
+using detail::round_half_even;
 
 constexpr std::size_t kBufferSize = 80;
 
@@ -196,13 +196,6 @@ inline bool in_ranges(const MuxRange* ranges, std::uint32_t count, std::uint64_t
   return false;
 }
 
-// Round half to even (default rounding mode), exact for all doubles.
-inline double round_half_even(double x) {
-  if (!(std::fabs(x) < 4503599627370496.0)) return x;  // >= 2^52: already integral (or NaN)
-  const double t = (std::fabs(x) + 4503599627370496.0) - 4503599627370496.0;
-  return std::copysign(t, x);
-}
-
 // Exact (num / den) rounded half to even, den != 0.
 Int128 divide_half_even(Int128 num, Int128 den) {
   if (den < 0) {
@@ -253,10 +246,7 @@ std::uint64_t raw_from_int128(Int128 v) { return static_cast<std::uint64_t>(stat
       raw_bits = (value.kind == Value::Kind::kInt ? static_cast<std::uint64_t>(value.i) : value.u) & p.mask;
       return true;
     }
-    const double r = round_half_even(p.conversion == kIdentity ? x : (x - p.offset) / p.factor);
-    if (!(r >= p.raw_min && r <= p.raw_max)) return false;
-    raw_bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r)) & p.mask;
-    return true;
+    return detail::scaled_to_raw(p, x, raw_bits);
   }
   if (in.kind == EncodeValue::Kind::kRaw && p.fast_raw_encode) {
     if (value.kind == Value::Kind::kDouble) {

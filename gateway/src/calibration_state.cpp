@@ -60,8 +60,7 @@ bool CalibrationState::same_eol_as(const CalibrationState& other) const {
   return has_eol_ == other.has_eol_ && eol_text(stored_) == eol_text(other.stored_);
 }
 
-bool CalibrationState::ensure(double x, double y, double temperature_c) noexcept {
-  if (corrector_) return true;
+bool CalibrationState::normalise_first_sample(double x, double y, double temperature_c) noexcept {
   const double radius = std::hypot(x, y);
   if (!std::isfinite(radius) || radius <= 0.0) return false;
   calib::CalibrationSet set;
@@ -80,7 +79,7 @@ bool CalibrationState::ensure(double x, double y, double temperature_c) noexcept
   return true;
 }
 
-bool CalibrationState::adapt(double x, double y, double temperature_c) noexcept {
+bool CalibrationState::feed_estimator(double x, double y, double temperature_c) noexcept {
   calib::OnlineUpdate update;
   const calib::OnlineState* state = nullptr;
   if (rls_) {

@@ -1,6 +1,5 @@
 #include "anglegw/gateway/cyclic_schedule.hpp"
 
-#include <algorithm>
 
 namespace anglegw::gateway {
 
@@ -18,25 +17,11 @@ void CyclicSchedule::start(std::int64_t now_ns) noexcept {
   for (std::size_t i = 0; i < kCyclicStreams; ++i) next_ns_[i] = now_ns + periods_[i];
 }
 
-std::int64_t CyclicSchedule::next_deadline_ns() const noexcept {
-  if (!started()) return kNever;
-  std::int64_t next = kNever;
-  for (std::size_t i = 0; i < kCyclicStreams; ++i) {
-    if (periods_[i] > 0) next = std::min(next, next_ns_[i]);
-  }
-  return next;
-}
-
-bool CyclicSchedule::take_due(CyclicStream stream, std::int64_t now_ns, std::int64_t& due_ns) noexcept {
-  const std::size_t i = index(stream);
+void CyclicSchedule::advance(std::size_t i, std::int64_t now_ns) noexcept {
   const std::int64_t period = periods_[i];
-  last_now_ns_ = std::max(last_now_ns_, now_ns);
-  if (!started() || period <= 0 || now_ns < next_ns_[i]) return false;
-  due_ns = next_ns_[i];
   std::int64_t& next = next_ns_[i];
   next += period;
   if (next <= now_ns) next = now_ns - (now_ns - next) % period + period;  // after a pause: on the grid
-  return true;
 }
 
 }  // namespace anglegw::gateway

@@ -192,6 +192,7 @@ WriteStatus put(const BoundMessage& m, std::int32_t index, double value, std::sp
 
 // The codec's raw bits for a physical value, as put() writes them: strict, else clamped (kSaturated).
 inline WriteStatus codec_raw_of(const BoundMessage& m, std::size_t index, double value, std::uint64_t& raw_bits) {
+  if (m.codec->physical_to_raw(index, value, raw_bits)) return WriteStatus::kOk;  // the common case, inline
   const auto v = dbc::EncodeValue::physical(value);
   dbc::EncodeResult r = m.codec->to_raw(index, v, raw_bits, strict_options());
   if (r.ok()) {
@@ -668,7 +669,9 @@ void ResolvedRoles::resolve_access(Role r) noexcept {
         return;
       }
       a.flag_status[value] = status;
+      if (m->codec->single_word()) a.word_bits[value] = m->codec->insert_into_word(a.signal, 0, a.flag_raw[value]);
     }
+    if (m->codec->single_word()) a.word_field = ~m->codec->insert_into_word(a.signal, ~std::uint64_t{0}, 0);
   }
   access = a;
 }
@@ -777,10 +780,6 @@ WriteStatus ResolvedRoles::FrameWriter::write_value(Role r, double value) noexce
   const WriteStatus status = roles_.write(r, value, payload_);
   if (held_) word_ = dbc::detail::load_le64(payload_.data());
   return status;
-}
-
-void ResolvedRoles::FrameWriter::finish() noexcept {
-  if (held_) dbc::detail::store_le64(payload_.data(), word_);
 }
 
 WriteStatus ResolvedRoles::write_general(Role r, double value, std::span<std::uint8_t> payload) const noexcept {

@@ -152,6 +152,31 @@ struct SignalPlan {
 class Codec;
 
 namespace detail {
+// How a signal's raw value becomes its physical value (SignalPlan::conversion).
+enum Conversion : std::uint8_t {
+  kIdentity,      // integer raw is the physical value
+  kIntLinear,     // exact integer raw * factor + offset
+  kDoubleLinear,  // double(raw) * factor + offset
+  kFloatIdentity,
+  kFloatLinear,
+};
+
+// Round half to even (default rounding mode), exact for all doubles.
+inline double round_half_even(double x) noexcept {
+  if (!(__builtin_fabs(x) < 4503599627370496.0)) return x;  // >= 2^52: already integral (or NaN)
+  const double t = (__builtin_fabs(x) + 4503599627370496.0) - 4503599627370496.0;
+  return __builtin_copysign(t, x);
+}
+
+// The raw bits of physical `x` for a fast_encode signal whose range check has passed: the
+// rounded (x - offset) / factor, or x itself for the identity; false beyond the raw range.
+inline bool scaled_to_raw(const SignalPlan& p, double x, std::uint64_t& raw_bits) noexcept {
+  const double r = round_half_even(p.conversion == kIdentity ? x : (x - p.offset) / p.factor);
+  if (!(r >= p.raw_min && r <= p.raw_max)) return false;
+  raw_bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r)) & p.mask;
+  return true;
+}
+
 // Payload bytes [at, at + 8) as a little-endian number.
 inline std::uint64_t load_le64(const std::uint8_t* at) noexcept {
   std::uint64_t word;
@@ -200,6 +225,13 @@ class MessageCodec {
                       const EncodeOptions& options = {}) const noexcept;
 
   // ---- One signal on a frame path: inline for the common signals, no Value, no result struct.
+  // to_raw() of a physical double with the default (strict) options, where it is a common case:
+  // true and `raw_bits` set, else false and the caller asks to_raw() (out of range, NaN, float...).
+  bool physical_to_raw(std::size_t index, double x, std::uint64_t& raw_bits) const noexcept {
+    const SignalPlan& p = plans_[index];
+    if (!p.fast_encode || (p.has_range && !(x >= p.phys_min && x <= p.phys_max))) return false;
+    return detail::scaled_to_raw(p, x, raw_bits);
+  }
   // decode_signal(payload, index).physical.as_double() (multiplexing ignored): true and `value`
   // set, or false (`value` untouched) when the payload does not hold the signal.
   bool read_double(std::size_t index, std::span<const std::uint8_t> payload, double& value) const noexcept {

@@ -32,12 +32,16 @@ class CalibrationState {
 
   // Uncalibrated: at the first usable sample, normalise by its radius. False when there is no
   // corrector and none can be made (a zero or non-finite radius).
-  bool ensure(double x, double y, double temperature_c) noexcept;
+  bool ensure(double x, double y, double temperature_c) noexcept {
+    return corrector_.has_value() || normalise_first_sample(x, y, temperature_c);
+  }
   [[nodiscard]] calib::AngleSample apply(double x, double y, double temperature_c) noexcept {
     return corrector_->apply(x, y, temperature_c);
   }
   // Feeds the online estimator; true when it updated the correction.
-  bool adapt(double x, double y, double temperature_c) noexcept;
+  bool adapt(double x, double y, double temperature_c) noexcept {
+    return (rls_ || minmax_) && feed_estimator(x, y, temperature_c);
+  }
   // RESET_ONLINE: back to the EOL set (or the first-frame normalisation); false without a corrector.
   bool reset_online();
 
@@ -56,6 +60,8 @@ class CalibrationState {
 
  private:
   [[nodiscard]] bool online_valid() const noexcept { return corrector_ && corrector_->online().valid; }
+  bool normalise_first_sample(double x, double y, double temperature_c) noexcept;
+  bool feed_estimator(double x, double y, double temperature_c) noexcept;
   void start_estimator();
 
   calib::SensorCalibration stored_;

@@ -30,13 +30,29 @@ class CyclicSchedule {
   void start(std::int64_t now_ns) noexcept;
   [[nodiscard]] bool started() const noexcept { return start_ns_ >= 0; }
   [[nodiscard]] std::int64_t start_ns() const noexcept { return start_ns_; }
-  // The earliest deadline; kNever before the start or when nothing is cyclic.
-  [[nodiscard]] std::int64_t next_deadline_ns() const noexcept;
+  // The earliest deadline; kNever before the start or when nothing is cyclic. Inline: the owner
+  // asks before every frame.
+  [[nodiscard]] std::int64_t next_deadline_ns() const noexcept {
+    if (!started()) return kNever;
+    std::int64_t next = kNever;
+    for (std::size_t i = 0; i < kCyclicStreams; ++i) {
+      if (periods_[i] > 0 && next_ns_[i] < next) next = next_ns_[i];
+    }
+    return next;
+  }
   // When `stream` is due at `now_ns`: true, its due time in `due_ns`, and the deadline moves on.
-  bool take_due(CyclicStream stream, std::int64_t now_ns, std::int64_t& due_ns) noexcept;
+  bool take_due(CyclicStream stream, std::int64_t now_ns, std::int64_t& due_ns) noexcept {
+    const std::size_t i = index(stream);
+    last_now_ns_ = now_ns > last_now_ns_ ? now_ns : last_now_ns_;
+    if (!started() || periods_[i] <= 0 || now_ns < next_ns_[i]) return false;
+    due_ns = next_ns_[i];
+    advance(i, now_ns);
+    return true;
+  }
 
  private:
   static constexpr std::size_t index(CyclicStream stream) noexcept { return static_cast<std::size_t>(stream); }
+  void advance(std::size_t i, std::int64_t now_ns) noexcept;
 
   CyclicPeriods periods_{};
   std::array<std::int64_t, kCyclicStreams> next_ns_{};

@@ -33,45 +33,47 @@ namespace anglegw::gateway {
 // The published angle and what it is built from.
 struct AngleState {
   TurnTracker tracker;
-  // ANGLE_RATE and SET_ZERO's guard: the slope of the single-turn angle unwrapped frame to frame
-  // (the published multi-turn angle moves with it; it also runs while the turn is unknown).
-  RateEstimator shaft_rate;
   double shaft_unwrapped_deg = 0.0;
   bool shaft_tracked = false;  // a valid frame since start or since the last long gap
   // The reset policy re-based the turn: the next ANGLE_OUT carries TURN_UNKNOWN = 1 (and
   // ANGLE_VALID = 0) once, so receivers see the reset.
   bool turn_reset_unpublished = false;
-  double zero_offset_deg = 0.0;
   bool have_valid = false;         // a valid angle was published since start
   bool last_sample_valid = false;  // the newest sensor frame was valid
+  bool signal_fault = false;       // of the newest frame
+  bool angle_saturated = false;
+  bool was_stale = false;          // the last cyclic ANGLE_OUT was INPUT_STALE (counted once)
+  double zero_offset_deg = 0.0;
   std::int64_t last_valid_ns = 0;  // loop time of the last valid frame
   std::int64_t last_valid_sender_ns = 0;
   double last_single_deg = 0.0;    // calibrated single-turn angle of the last valid frame
   double last_angle_deg = 0.0;     // published ANGLE of the last valid frame
   double last_rate_deg_s = 0.0;
   double last_persisted_angle_deg = 0.0;
-  bool signal_fault = false;       // of the newest frame
-  bool angle_saturated = false;
-  bool was_stale = false;          // the last cyclic ANGLE_OUT was INPUT_STALE (counted once)
+  // ANGLE_RATE and SET_ZERO's guard: the slope of the single-turn angle unwrapped frame to frame
+  // (the published multi-turn angle moves with it; it also runs while the turn is unknown). Last:
+  // its 4 KB ring would part the small fields above from each other.
+  RateEstimator shaft_rate;
 };
 
+// The small state every frame touches first, then the large parts (rate ring, corrector tables).
 struct RuntimeState {
-  AngleState angle;
   double temperature_c = 25.0;
   bool temperature_from_input = false;  // read from a frame (else the configured default)
+  bool params_changed = false;          // send every CALIB_PARAMS page at the next chance
+  BusStateValue bus_state = BusStateValue::kErrorActive;
   SenderClock sender_clock;
   Plausibility plausibility;
-  CalibrationState calibration;
-  bool params_changed = false;  // send every CALIB_PARAMS page at the next chance
   protocol::E2eChecker input_checker;
   protocol::InputErrorHold input_error;
-  CommandHandler commands;
   std::array<protocol::E2eSealer, protocol::kMessageSlotCount> sealers{};
   CyclicSchedule schedule;
   StatusPages pages;
-  BusStateValue bus_state = BusStateValue::kErrorActive;
   PipelineCounters counters;  // e2e and command_e2e unused: counters() takes them from the checkers
   PersistState persist;
+  CommandHandler commands;
+  CalibrationState calibration;
+  AngleState angle;
 };
 
 }  // namespace anglegw::gateway

@@ -38,7 +38,35 @@ class SenderClock {
   }
   // An accepted frame: the sender's time moves on by the frames its counter says passed
   // (`continuous`: the counter was checked and is in sequence), else by the time that passed.
-  void advance(const protocol::E2eResult& e2e, bool has_counter, std::int64_t rx_ns, std::int64_t now_ns) noexcept;
+  void advance(const protocol::E2eResult& e2e, bool has_counter, std::int64_t rx_ns, std::int64_t now_ns) noexcept {
+    const bool first = last_rx_ns_ < 0;
+    // Continuity by the counter: the frames since the last accepted one are known exactly.
+    const bool continuous = has_counter && !first &&
+                            (e2e.status == protocol::E2eStatus::kOk || e2e.status == protocol::E2eStatus::kLost);
+    const std::int64_t steps = 1 + e2e.lost;
+    const std::int64_t now_interval_ns = now_ns - last_now_ns_;
+    std::int64_t rx_interval_ns = rx_ns - last_rx_ns_;
+    if (!first && (rx_interval_ns - now_interval_ns > kClockStepNs || now_interval_ns - rx_interval_ns > kClockStepNs)) {
+      rx_interval_ns = now_interval_ns;  // the wall clock stepped: the loop's interval
+    }
+    if (first) {
+      sender_time_ns_ = rx_ns;
+    } else if (continuous) {
+      sender_time_ns_ += steps * input_period_ns_;
+    } else {
+      sender_time_ns_ += rx_interval_ns > input_period_ns_ ? rx_interval_ns : input_period_ns_;
+    }
+    if (!first && !period_measured_ && rx_interval_ns > startup_interval_ns_) startup_interval_ns_ = rx_interval_ns;
+    if (first || rx_interval_ns < 0 || rx_interval_ns > kMeasureWindowNs) {
+      period_anchor_ns_ = rx_ns;  // a pause longer than the window restarts the measurement
+      period_anchor_frames_ = 0;
+    } else {
+      period_anchor_frames_ += continuous ? steps : 1;
+      measure(rx_ns);
+    }
+    last_rx_ns_ = rx_ns;
+    last_now_ns_ = now_ns;
+  }
 
   [[nodiscard]] std::int64_t sender_time_ns() const noexcept { return sender_time_ns_; }
   // The measured cycle, else the configured one.
@@ -46,10 +74,25 @@ class SenderClock {
   [[nodiscard]] bool measured() const noexcept { return period_measured_; }
   // INPUT_STALE after this long without a valid frame: `cycles` of the longer of the configured
   // and the measured cycle.
-  [[nodiscard]] std::int64_t input_timeout_ns(double cycles) const noexcept;
+  [[nodiscard]] std::int64_t input_timeout_ns(double cycles) const noexcept {
+    const std::int64_t cycle = configured_period_ns_ > input_period_ns_ ? configured_period_ns_ : input_period_ns_;
+    return static_cast<std::int64_t>(cycles * static_cast<double>(cycle));
+  }
 
  private:
-  void measure(bool continuous, std::int64_t steps, std::int64_t rx_interval_ns, std::int64_t rx_ns) noexcept;
+  static constexpr std::int64_t kMeasureWindowNs = 1'000'000'000;  // the cycle is measured over this
+  static constexpr std::int64_t kClockStepNs = 1'000'000'000;      // rx vs loop interval: a step, not jitter
+  // The cycle over about a second of frames (lost ones included): bursts and jitter average out.
+  void measure(std::int64_t rx_ns) noexcept {
+    const std::int64_t span_ns = rx_ns - period_anchor_ns_;
+    // A first estimate after 20 frames, then one per second.
+    const bool first_estimate = !period_measured_ && period_anchor_frames_ >= 20 && span_ns >= 20'000'000;
+    if (!first_estimate && span_ns < kMeasureWindowNs) return;
+    input_period_ns_ = span_ns / period_anchor_frames_ > 1000 ? span_ns / period_anchor_frames_ : 1000;
+    period_measured_ = true;
+    period_anchor_ns_ = rx_ns;
+    period_anchor_frames_ = 0;
+  }
 
   std::int64_t sender_time_ns_ = 0;
   std::int64_t last_rx_ns_ = -1;   // receive time of the last accepted frame (-1: none yet)

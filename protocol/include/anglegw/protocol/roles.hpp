@@ -279,9 +279,13 @@ struct RoleAccess {
   std::uint8_t message_length = 0;
   double gain = 1.0;
   double offset = 0.0;
-  // Flags: the codec's raw bits for 0 and 1 (strict, else clamped) and the write's status.
+  // Flags: the codec's raw bits for 0 and 1 (strict, else clamped) and the write's status; for a
+  // single-word message also where the codec puts them in the payload word (its insert_into_word
+  // of 0 and 1, and of the field's bits), so FrameWriter sets a flag with one mask and one or.
   std::array<std::uint64_t, 2> flag_raw{};
   std::array<WriteStatus, 2> flag_status{};
+  std::uint64_t word_field = 0;
+  std::array<std::uint64_t, 2> word_bits{};
 };
 }  // namespace detail
 
@@ -367,14 +371,16 @@ class ResolvedRoles {
       const detail::RoleAccess& a = roles_.access_[static_cast<std::size_t>(role)];
       if (held_ && a.codec == codec_ && a.flag && std::isfinite(value)) {  // flags inline, as in write()
         const std::size_t bit = detail::flag_bit(value, a.invert);
-        word_ = codec_->insert_into_word(a.signal, word_, a.flag_raw[bit]);
+        word_ = (word_ & ~a.word_field) | a.word_bits[bit];
         return a.flag_status[bit];
       }
       return write_value(role, value);
     }
     WriteStatus write(Role role, bool value) noexcept { return write(role, value ? 1.0 : 0.0); }
     // Stores the held payload; call before reading or sealing it.
-    void finish() noexcept;
+    void finish() noexcept {
+      if (held_) dbc::detail::store_le64(payload_.data(), word_);
+    }
 
    private:
     WriteStatus write_value(Role role, double value) noexcept;
