@@ -52,6 +52,7 @@ add_subdirectory(sim)
 add_subdirectory(eol)
 add_subdirectory(gateway)
 add_subdirectory(cli)
+add_subdirectory(packaging)
 
 if(ANGLEGW_BUILD_TESTS)
   enable_testing()

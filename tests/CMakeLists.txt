@@ -48,3 +48,7 @@ if(vcan_sources)
   gtest_discover_tests(vcan_tests DISCOVERY_MODE PRE_TEST
     PROPERTIES LABELS vcan TIMEOUT 600 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()
+
+# The Debian package from this build: contents, lintian, dpkg -i, use, purge (label `package`).
+add_test(NAME package.DebianPackage COMMAND bash ${ANGLEGW_SOURCE_DIR}/packaging/test-package.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(package.DebianPackage PROPERTIES LABELS package TIMEOUT 600 RUN_SERIAL TRUE)

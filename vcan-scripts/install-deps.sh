@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev
   can-utils user-mode-linux kmod iproute2 python3 python3-canmatrix binutils
-  chromium
+  chromium help2man lintian file
 )
 
 missing=()

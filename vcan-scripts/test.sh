@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's test command: every test of the project, as CI runs it.
 #   1. install missing Debian packages
-#   2. `ci` preset (gcc, -Werror): every target built, unit tests natively
+#   2. `ci` preset (gcc, -Werror): every target built, unit tests natively, the Debian package
+#      built from it (cpack), checked, installed and purged
 #   3. `asan` preset (clang ASan+UBSan): unit tests natively, each fuzzer for FUZZ_SECONDS
 #   4. `ubsan` preset (clang UBSan): vcan tests on vcan (native, or inside User-Mode Linux, where
 #      ASan cannot map its shadow memory)
@@ -90,6 +91,8 @@ step "build: ci preset (gcc, warnings as errors)"
 if build ci; then
   step "unit tests (ci, native)"
   run_ctest unit-ci -- --test-dir build/ci -L unit -j "$jobs"
+  step "Debian package (from the ci build: contents, lintian, dpkg -i, purge)"
+  run_ctest package-ci -- --test-dir build/ci -L package
   if [[ " $vcan_presets " == *" ci "* ]]; then
     step "vcan tests (ci, on vcan)"
     run_ctest vcan-ci vcan-scripts/vcan-run.sh -- --test-dir build/ci -L vcan
