@@ -13,6 +13,7 @@
 #include <string_view>
 
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 
 namespace {
 
@@ -65,13 +66,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     start = end + 1;
   }
 
-  auto reader = CandumpReader::from_string(std::string(text), "fuzz.log", ReadMode::kSkipAndCount);
+  LogReadOptions options;
+  options.format = LogFormat::kCandump;
+  options.skip_malformed = true;
+  auto reader = LogReader::from_bytes(std::string(text), "fuzz.log", options);
+  if (!reader) std::abort();
   LogRecord record;
   for (;;) {
-    auto more = reader.next(record);
+    auto more = reader->next(record);
     if (!more) std::abort();  // skip-and-count never fails on text
     if (!*more) break;
   }
-  if (reader.records() + reader.skipped_lines() + reader.malformed_lines() > lines + 1) std::abort();
+  if (reader->records() + reader->skipped() + reader->malformed() > lines + 1) std::abort();
   return 0;
 }

@@ -8,11 +8,14 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "anglegw/calib/store.hpp"
 #include "anglegw/eol/calibrate.hpp"
 #include "anglegw/protocol/transport.hpp"
 #include "bench_log_input.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -22,6 +25,7 @@ struct CalibrateFlags {
   std::string log, iface, calib, temperature_bins;
   BindingFlags binding;
   PairingFlags pairing;
+  LogFlags log_flags;
   double duration_s = 0.0;
   int sensor = 1;
   bool json = false;
@@ -81,8 +85,8 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
   eol::EolLog log;
   if (!flags.log.empty()) {
-    auto read = eol::read_eol_log(flags.log, *sensor.roles);
-    if (!read) throw CliError(kExitIoError, read.error());
+    auto read = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags));
+    if (!read) throw cli_error(read.error(), "calibrate");
     log = std::move(read.value());
   } else {
     log = capture(flags.iface, flags.duration_s, *sensor.roles);
@@ -126,11 +130,19 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
       std::printf("store: %s written (%zu temperature set%s)\n", store_path.c_str(), merged->eol.size(),
                   merged->eol.size() == 1 ? "" : "s");
   }
-  if (flags.json) std::printf("%s\n", eol::calibrate_json(result.value()).c_str());
-  else std::fputs(eol::calibrate_table(result.value()).c_str(), stdout);
-  if (log.malformed_lines > 0)
-    std::fprintf(stderr, "anglegw: %s: %llu malformed lines skipped\n", flags.log.c_str(),
-                 static_cast<unsigned long long>(log.malformed_lines));
+  if (flags.json) {
+    auto j = nlohmann::json::parse(eol::calibrate_json(result.value()));
+    j["log_malformed_records"] = log.malformed_lines;
+    j["log_skipped_lines"] = log.skipped_lines;
+    std::printf("%s\n", j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+  } else {
+    std::fputs(eol::calibrate_table(result.value()).c_str(), stdout);
+  }
+  for (const auto& e : log.first_errors) std::fprintf(stderr, "anglegw: calibrate: %s\n", e.c_str());
+  if (log.malformed_lines > 0 || log.skipped_lines > 0)
+    std::fprintf(stderr, "anglegw: calibrate: %s: %llu malformed records skipped, %llu comment/event lines or objects skipped\n",
+                 flags.log.c_str(), static_cast<unsigned long long>(log.malformed_lines),
+                 static_cast<unsigned long long>(log.skipped_lines));
   exit_code = kExitSuccess;
 }
 
@@ -143,7 +155,8 @@ void register_calibrate(CLI::App& app, int& exit_code) {
       "or merges the result into the calibration store.");
   cmd->add_option("--method", flags->method, "nllsq (default), dft, ellipse or minmax")
       ->check(CLI::IsMember({"nllsq", "dft", "ellipse", "minmax"}));
-  cmd->add_option("--log", flags->log, "candump log of the bench ('-' = stdin)");
+  cmd->add_option("--log", flags->log, "log of the bench: candump, ASC or BLF ('-' = stdin)");
+  add_log_input_options(*cmd, flags->log_flags);
   cmd->add_option("--iface", flags->iface, "capture live from this SocketCAN interface");
   cmd->add_option("--duration", flags->duration_s, "live capture: seconds");
   add_binding_options(*cmd, flags->binding);

@@ -1,5 +1,6 @@
 // anglegw dbc check|dump|decode|encode|doc: the DBC library (dbc/) on the command line.
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -17,8 +18,11 @@
 #include "anglegw/dbc/export.hpp"
 #include "anglegw/dbc/parser.hpp"
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/protocol/frame.hpp"
 #include "command_registry.hpp"
+#include "decode_output.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -73,94 +77,60 @@ int run_check(const std::vector<std::string>& files, const LoadFlags& flags, boo
   return code;
 }
 
+bool parse_number(const std::string& text, Value& out);
+
 // ---- decode -----------------------------------------------------------------------------
-std::string format_timestamp(std::int64_t ns) {
-  const bool negative = ns < 0;
-  const std::uint64_t a = negative ? 0 - static_cast<std::uint64_t>(ns) : static_cast<std::uint64_t>(ns);
-  std::string frac = fmt::format("{:09d}", a % 1000000000u);
-  while (frac.size() > 1 && frac.back() == '0') frac.pop_back();
-  return fmt::format("{}{}.{}", negative ? "-" : "", a / 1000000000u, frac);
+struct DecodeFlags {
+  bool unknown = false;
+  std::string format = "json";
+  std::vector<std::string> messages;  // --message: names or ids (CSV columns)
+  LogFlags log;
+};
+
+std::vector<const MessageCodec*> selected_messages(const Codec& codec, const std::vector<std::string>& names,
+                                                   const std::string& dbc_file) {
+  std::vector<const MessageCodec*> selected;
+  if (names.empty()) {
+    for (const MessageCodec& mc : codec.messages()) selected.push_back(&mc);
+    return selected;
+  }
+  for (const std::string& name : names) {
+    const MessageCodec* mc = codec.find(name);
+    Value v;
+    if (mc == nullptr && parse_number(name, v) && v.is_integer()) {
+      mc = codec.find(static_cast<std::uint32_t>(v.u), false);
+      if (mc == nullptr) mc = codec.find(static_cast<std::uint32_t>(v.u), true);
+    }
+    if (mc == nullptr) throw CliError(kExitUsage, "dbc decode: no message " + name + " in " + dbc_file);
+    if (std::find(selected.begin(), selected.end(), mc) == selected.end()) selected.push_back(mc);
+  }
+  return selected;
 }
 
-std::string to_hex(std::span<const std::uint8_t> data) {
-  std::string s;
-  for (auto b : data) s += fmt::format("{:02x}", b);
-  return s;
-}
-
-int run_decode(const std::string& dbc_file, const std::string& log_file, const LoadFlags& flags, bool unknown) {
+int run_decode(const std::string& dbc_file, const std::string& log_file, const LoadFlags& flags,
+               const DecodeFlags& decode) {
   const Database db = load_or_throw(dbc_file, flags);
   const Codec codec(db);
-  protocol::CandumpReader reader = [&] {
-    if (log_file.empty() || log_file == "-") {
-      std::stringstream ss;
-      ss << std::cin.rdbuf();
-      return protocol::CandumpReader::from_string(ss.str(), "<stdin>", protocol::ReadMode::kSkipAndCount);
-    }
-    auto r = protocol::CandumpReader::open(log_file, protocol::ReadMode::kSkipAndCount);
-    if (!r) throw CliError(kExitIoError, "dbc decode: " + r.error().message);
-    return std::move(r).value();
-  }();
-  std::vector<DecodedSignal> out;
+  if (decode.format == "csv" && decode.unknown)
+    throw CliError(kExitUsage, "dbc decode: --unknown has no columns in CSV: use it with --format json");
+  if (decode.format == "json" && !decode.messages.empty())
+    throw CliError(kExitUsage, "dbc decode: --message selects CSV columns: use it with --format csv");
+  auto output = decode.format == "csv" ? make_csv_output(codec, selected_messages(codec, decode.messages, dbc_file), stdout)
+                                       : make_json_output(codec, decode.unknown, stdout);
+  auto reader = protocol::LogReader::open(log_file.empty() ? "-" : log_file, log_read_options(decode.log));
+  if (!reader) throw cli_error(reader.error(), "dbc decode");
   protocol::LogRecord record;
-  std::string line;
-  while (true) {
-    auto more = reader.next(record);
-    if (!more) throw CliError(more.error().io ? kExitIoError : kExitBadData, "dbc decode: " + more.error().message);
+  for (;;) {
+    auto more = reader->next(record);
+    if (!more) {
+      output->finish();  // what was decoded before the fault is kept
+      throw cli_error(more.error(), "dbc decode");
+    }
     if (!more.value()) break;
-    const protocol::Frame& f = record.frame;
-    if (f.is_error() || f.is_rtr()) continue;
-    line.clear();
-    line += "{\"timestamp\": ";
-    line += format_timestamp(f.timestamp_ns);
-    line += ", \"interface\": ";
-    line += json_string(record.interface_name());
-    line += ", \"id\": ";
-    line += std::to_string(f.id);
-    line += f.extended ? ", \"extended\": true" : ", \"extended\": false";
-    const MessageCodec* mc = codec.find(f.id, f.extended);
-    if (!mc) {
-      if (unknown) std::printf("%s, \"unknown\": true, \"data\": \"%s\"}\n", line.c_str(), to_hex(f.payload()).c_str());
-      continue;
-    }
-    const Message& m = mc->message();
-    out.resize(mc->signal_count());
-    const DecodeResult r = mc->decode(f.payload(), out);
-    line += ", \"message\": ";
-    line += json_string(m.name);
-    line += ", \"signals\": {";
-    std::string choices;
-    bool first = true;
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      if (!out[i].present) continue;
-      const Signal& s = m.signals[i];
-      if (!first) line += ", ";
-      first = false;
-      line += json_string(s.name);
-      line += ": ";
-      line += json_number(out[i].physical);
-      if (!s.choices.empty() && out[i].raw.kind != Value::Kind::kDouble) {
-        if (const std::string* name = s.choice_name(out[i].raw.i)) {
-          if (!choices.empty()) choices += ", ";
-          choices += json_string(s.name);
-          choices += ": ";
-          choices += json_string(*name);
-        }
-      }
-    }
-    line += "}, \"choices\": {";
-    line += choices;
-    line += "}";
-    if (r.flags & kDecodeShortFrame) line += ", \"short_frame\": true";
-    if (r.flags & kDecodeUnknownMultiplexer) line += ", \"unknown_multiplexer\": true";
-    line += "}\n";
-    std::fputs(line.c_str(), stdout);
+    output->frame(record);
   }
-  if (reader.malformed_lines() > 0) {
-    for (const auto& e : reader.first_errors()) std::fprintf(stderr, "anglegw: dbc decode: %s\n", e.c_str());
-    std::fprintf(stderr, "anglegw: dbc decode: %zu malformed lines skipped\n", reader.malformed_lines());
-    return kExitBadData;
-  }
+  output->finish();
+  report_log_counts("dbc decode", *reader);
   return kExitSuccess;
 }
 
@@ -293,13 +263,20 @@ void register_dbc(CLI::App& app, int& exit_code) {
   auto dec_flags = std::make_shared<LoadFlags>();
   auto dec_file = std::make_shared<std::string>();
   auto dec_log = std::make_shared<std::string>();
-  auto dec_unknown = std::make_shared<bool>(false);
-  CLI::App* decode = cmd->add_subcommand("decode", "Decode candump log lines (file or stdin) to JSON lines");
+  auto dec = std::make_shared<DecodeFlags>();
+  CLI::App* decode = cmd->add_subcommand(
+      "decode", "Decode a CAN log (candump, Vector ASC or BLF; file or stdin) to JSON lines or CSV");
   decode->add_option("FILE", *dec_file, "DBC file")->required();
-  decode->add_option("LOG", *dec_log, "candump -l log (default: stdin)");
-  decode->add_flag("--unknown", *dec_unknown, "Report frames with unknown ids instead of skipping them");
+  decode->add_option("LOG", *dec_log, "log to decode (default: stdin)");
+  decode->add_flag("--unknown", dec->unknown, "JSON: report frames with unknown ids instead of skipping them");
+  decode->add_option("--format", dec->format,
+                     "json (default: one object per frame) or csv (one row per frame, one column per signal)")
+      ->check(CLI::IsMember({"json", "csv"}));
+  decode->add_option("--message", dec->messages,
+                     "CSV: the messages (names or ids) whose frames and signals to write (repeatable; default all)");
+  add_log_input_options(*decode, dec->log);
   add_load_flags(decode, dec_flags);
-  decode->callback([=, &exit_code] { exit_code = run_decode(*dec_file, *dec_log, *dec_flags, *dec_unknown); });
+  decode->callback([=, &exit_code] { exit_code = run_decode(*dec_file, *dec_log, *dec_flags, *dec); });
 
   auto enc_flags = std::make_shared<LoadFlags>();
   auto enc_eflags = std::make_shared<EncodeFlags>();

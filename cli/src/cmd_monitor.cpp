@@ -1,4 +1,5 @@
-// anglegw monitor: prints frames received on a CAN interface, candump -L style or as JSON lines.
+// anglegw monitor: prints frames received on a CAN interface, candump -L style or as JSON lines, or
+// writes them to a log (candump, ASC or BLF).
 
 #include <poll.h>
 #include <signal.h>
@@ -9,11 +10,14 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/protocol/transport.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -22,6 +26,8 @@ struct MonitorOptions {
   std::string iface;
   std::uint64_t count = 0;
   bool json = false;
+  std::string output;
+  LogFlags log_flags;
 };
 
 void print_json(const protocol::Frame& frame, std::string_view iface) {
@@ -45,6 +51,13 @@ void print_json(const protocol::Frame& frame, std::string_view iface) {
 }
 
 int run_monitor(const MonitorOptions& options) {
+  if (options.json && !options.output.empty()) throw CliError(kExitUsage, "monitor: --json prints frames, --output writes a log: give one");
+  std::optional<protocol::LogWriter> log;
+  if (!options.output.empty()) {
+    auto opened = protocol::LogWriter::open(options.output, log_write_options(options.log_flags));
+    if (!opened) throw cli_error(opened.error(), "monitor");
+    log.emplace(std::move(opened).value());
+  }
   protocol::TransportOptions transport_options;
   transport_options.interface = options.iface;
   auto opened = protocol::Transport::open(transport_options);
@@ -90,7 +103,12 @@ int run_monitor(const MonitorOptions& options) {
       }
       if (*received == 0) break;
       for (std::size_t i = 0; i < *received && (options.count == 0 || printed < options.count); ++i) {
-        if (options.json) {
+        if (log) {
+          if (auto written = log->write(frames[i], options.iface); !written) {
+            ::close(signal_fd);
+            throw cli_error(written.error(), "monitor");
+          }
+        } else if (options.json) {
           print_json(frames[i], options.iface);
         } else {
           const std::size_t n = protocol::format_candump_line(frames[i], options.iface, line);
@@ -102,8 +120,17 @@ int run_monitor(const MonitorOptions& options) {
       if (options.count != 0 && printed >= options.count) break;
     }
     std::fflush(stdout);
+    if (log) {
+      if (auto flushed = log->flush(); !flushed) {
+        ::close(signal_fd);
+        throw cli_error(flushed.error(), "monitor");
+      }
+    }
   }
   ::close(signal_fd);
+  if (log) {
+    if (auto closed = log->close(); !closed) throw cli_error(closed.error(), "monitor");
+  }
   const auto& c = transport.counters();
   std::fprintf(stderr, "anglegw monitor: %s: %llu frames received, %llu dropped by the kernel, %llu error frames\n",
                options.iface.c_str(), static_cast<unsigned long long>(c.received),
@@ -115,10 +142,16 @@ int run_monitor(const MonitorOptions& options) {
 void register_monitor(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<MonitorOptions>();
   CLI::App* command = app.add_subcommand(
-      "monitor", "Print frames received on a CAN interface (candump -L format, or --json lines)");
+      "monitor",
+      "Print frames received on a CAN interface (candump -L format, or --json lines), or write them to a log "
+      "(--output: candump, ASC or BLF)");
   command->add_option("--iface", options->iface, "CAN interface, e.g. vcan0")->required();
   command->add_option("--count", options->count, "Stop after N frames (default: until SIGINT/SIGTERM)");
   command->add_flag("--json", options->json, "One JSON object per frame");
+  command->add_option("--output", options->output,
+                      "write the frames to this log instead of printing them ('-' = stdout; .asc and .blf names write "
+                      "those formats)");
+  add_log_output_options(*command, options->log_flags, true);
   command->callback([options, &exit_code] { exit_code = run_monitor(*options); });
 }
 

@@ -10,6 +10,7 @@
 #include "anglegw/eol/report.hpp"
 #include "bench_log_input.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -17,6 +18,7 @@ namespace {
 struct ReportFlags {
   std::string log, calib, output, svg_dir;
   BindingFlags binding;
+  LogFlags log_flags;
   int sensor = 1;
   PairingFlags pairing;
 };
@@ -36,8 +38,13 @@ void write_file(const std::filesystem::path& path, const std::string& text) {
 
 void report_command(const ReportFlags& flags, int& exit_code) {
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
-  auto log = eol::read_eol_log(flags.log, *sensor.roles);
-  if (!log) throw CliError(kExitIoError, log.error());
+  auto log = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags));
+  if (!log) throw cli_error(log.error(), "report");
+  for (const auto& e : log->first_errors) std::fprintf(stderr, "anglegw: report: %s\n", e.c_str());
+  if (log->malformed_lines > 0 || log->skipped_lines > 0)
+    std::fprintf(stderr, "anglegw: report: %s: %llu malformed records skipped, %llu comment/event lines or objects skipped\n",
+                 flags.log.c_str(), static_cast<unsigned long long>(log->malformed_lines),
+                 static_cast<unsigned long long>(log->skipped_lines));
 
   eol::ReportInput input;
   input.log_name = flags.log;
@@ -72,7 +79,8 @@ void register_report(CLI::App& app, int& exit_code) {
       "Self-contained HTML report of a bench log (inline SVG, no network): Lissajous and angle error before/after, "
       "error spectrum, parameters against temperature, online parameters over time, table of parameters, "
       "residuals and the bound.");
-  cmd->add_option("--log", flags->log, "candump log ('-' = stdin)")->required();
+  cmd->add_option("--log", flags->log, "log of the bench: candump, ASC or BLF ('-' = stdin)")->required();
+  add_log_input_options(*cmd, flags->log_flags);
   add_binding_options(*cmd, flags->binding);
   cmd->add_option("--sensor", flags->sensor, "sensor 1 or 2")->check(CLI::Range(1, 2));
   cmd->add_option("--calib", flags->calib, "calibration store to judge (default: fit one on the log)");

@@ -1,4 +1,4 @@
-// anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a candump log.
+// anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a CAN log.
 
 #include <pthread.h>
 
@@ -16,6 +16,7 @@
 #include "anglegw/gateway/live.hpp"
 #include "anglegw/gateway/replay.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -26,6 +27,7 @@ struct RunFlags {
   std::vector<int> sensors;
   std::string replay, output = "-";
   bool merge = false;
+  LogFlags log;
   double stats_s = 0.0;
   double duration_s = 0.0;
   bool no_persist = false;
@@ -104,13 +106,19 @@ void run_command(const RunFlags& flags, int& exit_code) {
     options.output_path = flags.output;
     options.iface_out = config->iface_out;
     options.merge = flags.merge;
+    options.read = log_read_options(flags.log);
+    options.write = log_write_options(flags.log);
     auto summary = gateway::run_replay(*gw.value(), options);
-    if (!summary) throw CliError(kExitIoError, summary.error());
-    spdlog::info("replay: {} input records, {} output frames, {} malformed lines skipped", summary->input_records,
-                 summary->output_frames, summary->malformed_lines);
+    if (!summary) throw cli_error(summary.error(), "replay");
     for (const auto& error : summary->first_errors) spdlog::warn("{}", error);
+    // Skipped records and lines are never silent: the count goes out at warning level.
+    const auto level = summary->malformed_lines > 0 || summary->skipped_lines > 0 ? spdlog::level::warn : spdlog::level::info;
+    spdlog::log(level, "replay: {}: {}; {} output frames", flags.replay, summary->input_summary, summary->output_frames);
+    if (summary->clamped_outputs > 0)
+      spdlog::warn("replay: {} output frames earlier than the output log's start were written at its start",
+                   summary->clamped_outputs);
     if (flags.stats_s > 0) std::printf("%s\n", gw.value()->stats_json(0).c_str());
-    exit_code = summary->malformed_lines > 0 ? kExitBadData : kExitSuccess;
+    exit_code = kExitSuccess;
     return;
   }
   gateway::LiveOptions options;
@@ -130,7 +138,7 @@ void register_run(CLI::App& app, int& exit_code) {
       "run",
       "Run the gateway: sensor frames in, calibrated ANGLE_OUT frames out. With no arguments: the embedded "
       "anglegw.dbc, vcan0 in and out, sensor 1, store ./anglegw-calib.json. With --replay: the same pipeline "
-      "over a candump log, as fast as it can.");
+      "over a CAN log (candump, Vector ASC or BLF), as fast as it can.");
   run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)")
       ->check(CLI::ExistingFile);
   run->add_option("--dbc", flags->dbc, "DBC file (default: the embedded anglegw.dbc)");
@@ -143,9 +151,14 @@ void register_run(CLI::App& app, int& exit_code) {
       ->check(CLI::IsMember({"event", "cyclic"}));
   run->add_option("--online", flags->online, "online adaptation: rls, minmax or off")
       ->check(CLI::IsMember({"rls", "minmax", "off"}));
-  run->add_option("--replay", flags->replay, "replay this candump log instead of reading a socket ('-' = stdin)");
-  run->add_option("--output", flags->output, "replay: write the output frames to this candump log ('-' = stdout)");
+  run->add_option("--replay", flags->replay,
+                  "replay this log (candump, ASC or BLF, recognised from the content) instead of reading a socket "
+                  "('-' = stdin)");
+  run->add_option("--output", flags->output,
+                  "replay: write the output frames to this log ('-' = stdout; .asc and .blf names write those formats)");
   run->add_flag("--merge", flags->merge, "replay: write the input frames too");
+  add_log_input_options(*run, flags->log);
+  add_log_output_options(*run, flags->log, false);
   run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds");
   run->add_option("--duration", flags->duration_s, "live: stop after S seconds");
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");

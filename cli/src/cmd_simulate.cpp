@@ -1,6 +1,7 @@
 // anglegw simulate: the sensor ECU (and an EOL bench's reference encoder) in software.
 // The Simulator (sim/) makes the frames; this file reads the flags, sends them to a SocketCAN
-// interface in real time and/or writes them to a candump log as fast as it can, plus the truth CSV.
+// interface in real time and/or writes them to a log (candump, ASC or BLF) as fast as it can, plus
+// the truth CSV.
 
 #include <array>
 #include <cerrno>
@@ -18,10 +19,11 @@
 
 #include "anglegw/config/binding.hpp"
 #include "anglegw/config/gateway_config.hpp"
-#include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/sim/realtime.hpp"
 #include "anglegw/sim/simulator.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -43,6 +45,7 @@ struct SimulateOptions {
   int sensor = 1;
   std::string iface;
   std::string output;
+  LogFlags log_flags;
   std::string log_iface = "vcan0";
   double epoch_s = 0.0;
   std::string truth;
@@ -169,13 +172,9 @@ class Sinks {
     if (!options_.output.empty()) {
       if (options_.log_iface.empty() || options_.log_iface.size() > protocol::kMaxInterfaceNameLength)
         throw CliError(kExitUsage, "simulate: --log-iface must be 1 to 15 characters");
-      if (options_.output == "-") {
-        log_.emplace(protocol::CandumpWriter::to_stream(stdout, "<stdout>"));
-      } else {
-        auto w = protocol::CandumpWriter::open(options_.output);
-        if (!w) throw CliError(kExitIoError, w.error().message);
-        log_.emplace(std::move(w).value());
-      }
+      auto w = protocol::LogWriter::open(options_.output, log_write_options(options_.log_flags));
+      if (!w) throw cli_error(w.error(), "simulate");
+      log_.emplace(std::move(w).value());
     }
     if (!options_.truth.empty()) {
       truth_ = std::fopen(options_.truth.c_str(), "w");
@@ -188,7 +187,7 @@ class Sinks {
 
   void record(const SimFrame& f) {
     if (log_) {
-      if (auto r = log_->write(f.frame, options_.log_iface); !r) throw CliError(kExitIoError, r.error().message);
+      if (auto r = log_->write(f.frame, options_.log_iface); !r) throw cli_error(r.error(), "simulate");
     }
     if (truth_ != nullptr && f.kind == sim::SimFrameKind::kSensor) {
       std::array<char, 256> row{};
@@ -200,7 +199,7 @@ class Sinks {
 
   void close() {
     if (log_) {
-      if (auto r = log_->close(); !r) throw CliError(kExitIoError, r.error().message);
+      if (auto r = log_->close(); !r) throw cli_error(r.error(), "simulate");
     }
     if (truth_ != nullptr) {
       const bool failed = std::ferror(truth_) != 0;
@@ -212,7 +211,7 @@ class Sinks {
 
  private:
   const SimulateOptions& options_;
-  std::optional<protocol::CandumpWriter> log_;
+  std::optional<protocol::LogWriter> log_;
   std::FILE* truth_ = nullptr;
 };
 
@@ -239,7 +238,7 @@ config::Binding make_binding(const SimulateOptions& o, const SimulatorConfig& c)
 
 void run_simulate(const SimulateOptions& o, const Flags& f) {
   if (o.iface.empty() && o.output.empty())
-    throw CliError(kExitUsage, "simulate: give --iface IF (real time) and/or --output FILE (candump log)");
+    throw CliError(kExitUsage, "simulate: give --iface IF (real time) and/or --output FILE (log)");
   SimulatorConfig config = build_config(o, f);
   if (!o.iface.empty() && !given(f.epoch)) config.epoch_ns = sim::realtime_now_ns() / 1000 * 1000;
   if (auto valid = sim::validate(config); !valid) throw CliError(kExitUsage, "simulate: " + valid.error());
@@ -298,7 +297,7 @@ void register_simulate(CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "simulate",
       "Simulate the sensor ECU (SENSOR_RAW) and, with --bench, an EOL bench's reference encoder (REF_ANGLE):\n"
-      "to a SocketCAN interface in real time (--iface) and/or a candump log as fast as possible (--output).\n"
+      "to a SocketCAN interface in real time (--iface) and/or a log (candump, ASC or BLF) as fast as possible (--output).\n"
       "Settings come from --config FILE (TOML, see sim/configs/simulate-*.toml), then the flags.");
   SimulateOptions& o = *options;
   Flags& f = *flags;
@@ -313,7 +312,9 @@ void register_simulate(CLI::App& app, int& exit_code) {
   f.duration = cmd->add_option("--duration", o.duration_s, "simulated seconds (default 10)");
   f.sensor = cmd->add_option("--sensor", o.sensor, "sensor 1 or 2 (selects SENSOR_RAW/REF_ANGLE or the _2 messages)");
   cmd->add_option("--iface", o.iface, "send to this SocketCAN interface in real time");
-  cmd->add_option("--output", o.output, "write a candump log (-: stdout), as fast as possible");
+  cmd->add_option("--output", o.output,
+                  "write a log (-: stdout), as fast as possible: candump, or ASC/BLF for .asc/.blf names or --output-format");
+  add_log_output_options(*cmd, o.log_flags, true);
   cmd->add_option("--log-iface", o.log_iface, "interface name written in the log (default vcan0)");
   f.epoch = cmd->add_option("--epoch", o.epoch_s,
                             "timestamp of t = 0 in seconds since 1970 (default 1700000000 for logs, now for --iface)")

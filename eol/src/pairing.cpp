@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "anglegw/protocol/candump.hpp"
 
 namespace anglegw::eol {
 
@@ -96,19 +95,22 @@ void EolCollector::add(const protocol::Frame& frame) {
   }
 }
 
-Result<EolLog, std::string> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles) {
-  auto reader = protocol::CandumpReader::open(path, protocol::ReadMode::kSkipAndCount);
-  if (!reader) return unexpected(reader.error().message);
+Result<EolLog, Error> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles,
+                                   const protocol::LogReadOptions& options) {
+  auto reader = protocol::LogReader::open(path, options);
+  if (!reader) return unexpected(reader.error());
   EolCollector collector(roles);
   protocol::LogRecord record;
   while (true) {
     auto more = reader->next(record);
-    if (!more) return unexpected(more.error().message);
+    if (!more) return unexpected(more.error());
     if (!more.value()) break;
     collector.add(record.frame);
   }
   EolLog log = collector.take();
-  log.malformed_lines = reader->malformed_lines();
+  log.malformed_lines = reader->malformed();
+  log.skipped_lines = reader->skipped();
+  log.first_errors = reader->first_errors();
   return log;
 }
 

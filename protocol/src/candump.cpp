@@ -175,19 +175,9 @@ std::size_t format_frame_into(const Frame& frame, char* out) {
 
 }  // namespace
 
-std::string_view LogRecord::interface_name() const {
-  return {interface.data(), ::strnlen(interface.data(), kMaxInterfaceNameLength)};
-}
-
-void LogRecord::set_interface_name(std::string_view name) {
-  interface.fill('\0');
-  const std::size_t n = std::min(name.size(), kMaxInterfaceNameLength);
-  std::copy_n(name.data(), n, interface.data());
-}
-
 std::string_view CandumpError::reason() const {
   switch (code) {
-    case CandumpErrorCode::kNotARecord: return "not a log record (does not start with '(')";
+    case CandumpErrorCode::kNotARecord: return "not a candump record: expected \"(seconds.fraction) interface frame\"";
     case CandumpErrorCode::kBadTimestamp: return "bad timestamp: expected (seconds.fraction) with 6 or 9 fraction digits";
     case CandumpErrorCode::kBadInterface: return "bad or missing interface name";
     case CandumpErrorCode::kBadId: return "bad CAN id: expected 3 (standard) or 8 (extended) hex digits";
@@ -262,6 +252,7 @@ Result<LogRecord, CandumpError> parse_candump_line(std::string_view line) {
     const char marker = line[pos];
     if ((marker != 'R' && marker != 'T') || (pos + 1 < line.size() && !is_space(line[pos + 1])))
       return fail(CandumpErrorCode::kTrailingGarbage, pos);
+    record.direction = marker == 'R' ? Direction::kRx : Direction::kTx;
     ++pos;
     while (pos < line.size() && is_space(line[pos])) ++pos;
     if (pos != line.size()) return fail(CandumpErrorCode::kTrailingGarbage, pos);
@@ -278,7 +269,7 @@ std::size_t format_candump_frame(const Frame& frame, std::span<char> out) {
 }
 
 std::size_t format_candump_line(const Frame& frame, std::string_view interface, std::span<char> out,
-                                FractionDigits digits) {
+                                FractionDigits digits, Direction direction) {
   char buffer[kMaxCandumpLineLength];
   char* p = buffer;
   const std::int64_t ns = std::max<std::int64_t>(frame.timestamp_ns, 0);
@@ -293,6 +284,10 @@ std::size_t format_candump_line(const Frame& frame, std::string_view interface, 
   p = std::copy_n(interface.data(), name_length, p);
   *p++ = ' ';
   p += format_frame_into(frame, p);
+  if (direction != Direction::kUnknown) {
+    *p++ = ' ';
+    *p++ = direction == Direction::kRx ? 'R' : 'T';
+  }
   const auto n = static_cast<std::size_t>(p - buffer);
   if (n > out.size()) return 0;
   std::copy_n(buffer, n, out.data());
@@ -300,7 +295,7 @@ std::size_t format_candump_line(const Frame& frame, std::string_view interface, 
 }
 
 std::size_t format_candump_line(const LogRecord& record, std::span<char> out, FractionDigits digits) {
-  return format_candump_line(record.frame, record.interface_name(), out, digits);
+  return format_candump_line(record.frame, record.interface_name(), out, digits, record.direction);
 }
 
 }  // namespace anglegw::protocol

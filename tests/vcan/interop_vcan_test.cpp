@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/protocol/transport.hpp"
 #include "test_paths.hpp"
 #include "vcan_support.hpp"
@@ -45,10 +46,14 @@ void expect_same(const Frame& a, const Frame& b) {
 
 std::vector<LogRecord> parse_log(const std::string& text, const std::string& name) {
   std::vector<LogRecord> records;
-  auto reader = CandumpReader::from_string(text, name);
+  auto reader = LogReader::from_bytes(text, name);
+  if (!reader) {
+    ADD_FAILURE() << reader.error().message;
+    return records;
+  }
   LogRecord record;
   for (;;) {
-    auto next = reader.next(record);
+    auto next = reader->next(record);
     if (!next) {
       ADD_FAILURE() << next.error().message;
       break;
@@ -108,7 +113,7 @@ TEST_F(InteropVcan, LogsWeWritePlayWithCanplayer) {
   const auto path = dir / "ours.log";
   const auto frames = sample_frames();
   {
-    auto writer = CandumpWriter::open(path.string());
+    auto writer = LogWriter::open(path.string());
     ASSERT_TRUE(writer) << writer.error().message;
     std::int64_t t = 1'700'000'000'000'000'000;
     for (Frame f : frames) {
@@ -155,7 +160,7 @@ TEST_F(InteropVcan, LogsCandumpWritesParse) {
   ASSERT_EQ(cangen.wait(), 0) << read_text(dir / "cangen.err");
   ASSERT_EQ(candump.wait(), 0) << read_text(dir / "err.txt");
   const auto file = log_file();
-  auto reader = CandumpReader::open(file.string());
+  auto reader = LogReader::open(file.string());
   ASSERT_TRUE(reader) << reader.error().message;
   std::vector<LogRecord> records;
   LogRecord record;

@@ -1,7 +1,8 @@
 // `anglegw run --replay IN --output OUT` through the built CLI: one ANGLE_OUT per SENSOR_RAW with
 // the input frame's timestamp and the --iface-out name, payloads (and the cyclic frames) identical
 // to the in-process harness for the same input, --merge interleaving the inputs in time order,
-// malformed lines skipped, counted and reported with exit code 1, the store never written.
+// a malformed line stopping the replay with file:line:col and exit code 1 (--skip-malformed: skipped,
+// counted and reported, exit 0), the store never written.
 
 #include <sys/wait.h>
 
@@ -20,6 +21,7 @@
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/pipeline.hpp"
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "gateway_harness.hpp"
 #include "test_paths.hpp"
 
@@ -87,7 +89,7 @@ struct Fixture {
     config::GatewayConfig builder_config;
     builder_config.calib_path = (dir.path() / "unused.json").string();
     test::GatewayHarness builder(builder_config, false);
-    auto writer = protocol::CandumpWriter::open(input.string());
+    auto writer = protocol::LogWriter::open(input.string());
     EXPECT_TRUE(writer) << (writer ? "" : writer.error().message);
     sim::SimFrame sim;
     int commands = 0;
@@ -124,7 +126,7 @@ struct Fixture {
 // The in-process reference: the same log records through the harness.
 test::GatewayHarness* reference_run(const Fixture& fixture, std::unique_ptr<test::GatewayHarness>& holder) {
   holder = std::make_unique<test::GatewayHarness>(fixture.config(), false);
-  auto reader = protocol::CandumpReader::open(fixture.input.string());
+  auto reader = protocol::LogReader::open(fixture.input.string());
   EXPECT_TRUE(reader);
   LogRecord record;
   for (;;) {
@@ -223,35 +225,57 @@ TEST(Replay, MergeWritesTheInputsInTimeOrder) {
   }
 }
 
-TEST(Replay, MalformedLinesAreSkippedCountedAndExitOne) {
-  Fixture fixture;
-  // Three bad lines among the records, and a comment (not a record: not counted).
+// Three bad lines among the records and a comment line (not a candump record either).
+fs::path damaged_log(const Fixture& fixture, std::size_t& valid_raw, std::vector<std::size_t>& bad_lines) {
   std::istringstream text(read_text(fixture.input));
   const fs::path damaged = fixture.dir.path() / "damaged.log";
   std::ofstream out_file(damaged);
   std::string line;
-  std::size_t line_number = 0, valid_raw = 0;
-  std::vector<std::size_t> bad_lines;
+  std::size_t line_number = 0;
+  valid_raw = 0;
   while (std::getline(text, line)) {
     ++line_number;
     out_file << line << '\n';
     if (line.find(" 0A0#") != std::string::npos) ++valid_raw;
-    if (line_number == 100 || line_number == 1000 || line_number == 1500) {
-      const std::size_t written = line_number + bad_lines.size() + 1;
-      bad_lines.push_back(written);
-      if (bad_lines.size() == 1) out_file << "(1700000000.100500) vcan0 0A0#ZZ112233\n";           // bad data
-      if (bad_lines.size() == 2) out_file << "(1700000000.9) vcan0 0A0#0011223344556677\n";         // bad time
-      if (bad_lines.size() == 3) out_file << "(1700000001.500100) vcan0 0A0#00112233445566778899\n";  // too long
+    if (line_number == 10) {
+      bad_lines.push_back(line_number + bad_lines.size() + 1);
+      out_file << "# a comment line\n";
     }
-    if (line_number == 10) out_file << "# a comment line\n";
+    if (line_number == 100 || line_number == 1000 || line_number == 1500) {
+      bad_lines.push_back(line_number + bad_lines.size() + 1);
+      if (bad_lines.size() == 2) out_file << "(1700000000.100500) vcan0 0A0#ZZ112233\n";           // bad data
+      if (bad_lines.size() == 3) out_file << "(1700000000.9) vcan0 0A0#0011223344556677\n";         // bad time
+      if (bad_lines.size() == 4) out_file << "(1700000001.500100) vcan0 0A0#00112233445566778899\n";  // too long
+    }
   }
-  out_file.close();
+  return damaged;
+}
+
+TEST(Replay, AMalformedLineStopsTheReplayNamingFileLineAndColumn) {
+  Fixture fixture;
+  std::size_t valid_raw = 0;
+  std::vector<std::size_t> bad_lines;
+  const fs::path damaged = damaged_log(fixture, valid_raw, bad_lines);
   const fs::path out = fixture.dir.path() / "out.log", stats = fixture.dir.path() / "stats.json",
                  err = fixture.dir.path() / "err.txt";
-  EXPECT_EQ(fixture.replay(damaged, out, "--stats 1", stats, err), 1) << "bad data: exit code 1\n" << read_text(err);
+  EXPECT_EQ(fixture.replay(damaged, out, "", stats, err), 1) << "bad data: exit code 1\n" << read_text(err);
   const std::string errors = read_text(err);
-  EXPECT_NE(errors.find("3 malformed"), std::string::npos) << errors;
-  EXPECT_NE(errors.find("damaged.log:"), std::string::npos) << "file:line of the bad lines\n" << errors;
+  EXPECT_NE(errors.find("damaged.log:" + std::to_string(bad_lines[0]) + ":1: not a candump record"), std::string::npos)
+      << errors;
+}
+
+TEST(Replay, SkipMalformedSkipsCountsAndReportsThem) {
+  Fixture fixture;
+  std::size_t valid_raw = 0;
+  std::vector<std::size_t> bad_lines;
+  const fs::path damaged = damaged_log(fixture, valid_raw, bad_lines);
+  const fs::path out = fixture.dir.path() / "out.log", stats = fixture.dir.path() / "stats.json",
+                 err = fixture.dir.path() / "err.txt";
+  EXPECT_EQ(fixture.replay(damaged, out, "--stats 1 --skip-malformed", stats, err), 0) << read_text(err);
+  const std::string errors = read_text(err);
+  EXPECT_NE(errors.find("4 malformed records skipped"), std::string::npos) << errors;
+  for (std::size_t line : bad_lines)
+    EXPECT_NE(errors.find("damaged.log:" + std::to_string(line) + ":"), std::string::npos) << "file:line of " << line << "\n" << errors;
   // The output is complete all the same: one ANGLE_OUT per valid SENSOR_RAW line.
   std::size_t angles = 0;
   for (const auto& r : read_log(out)) angles += r.frame.id == kAngleOutId ? 1 : 0;

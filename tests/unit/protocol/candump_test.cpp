@@ -1,6 +1,7 @@
-// candump log format: every syntax, malformed lines, round trips, reader modes, writer.
+// candump log format: every syntax, malformed lines, round trips; files through LogReader/LogWriter.
 
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 
 #include <gtest/gtest.h>
 
@@ -131,6 +132,11 @@ TEST(Candump, Len8DlcSuffixAccepted) {
 
 TEST(Candump, DirectionMarkerAndWhitespace) {
   EXPECT_EQ(parse_ok("(1.000000) vcan0 123#11 R").frame.length, 1);
+  EXPECT_EQ(parse_ok("(1.000000) vcan0 123#11 R").direction, Direction::kRx);
+  EXPECT_EQ(parse_ok("(1.000000) vcan0 123#11 T").direction, Direction::kTx);
+  EXPECT_EQ(parse_ok("(1.000000) vcan0 123#11").direction, Direction::kUnknown);
+  EXPECT_EQ(format(parse_ok("(1.000000) vcan0 123#11 T")), "(0000000001.000000) vcan0 123#11 T");
+  EXPECT_EQ(format(parse_ok("(1.000000) vcan0 123#11")), "(0000000001.000000) vcan0 123#11");
   EXPECT_EQ(parse_ok("(1.000000) vcan0 123#11 T\r\n").frame.length, 1);
   EXPECT_EQ(parse_ok("(1.000000)  vcan0\t123#11   ").frame.id, 0x123u);
   EXPECT_EQ(parse_error("(1.000000) vcan0 123#11 X"), CandumpErrorCode::kTrailingGarbage);
@@ -249,55 +255,66 @@ TEST(Candump, RandomRoundTrip) {
   }
 }
 
-TEST(CandumpReader, StopsAtFirstErrorWithFileAndLine) {
-  auto reader = CandumpReader::from_string(
-      "# header\n(1.000000) vcan0 123#11\n\n(2.000000) vcan0 123#1\n(3.000000) vcan0 123#33\n", "test.log");
-  LogRecord r;
-  auto first = reader.next(r);
-  ASSERT_TRUE(first);
-  EXPECT_TRUE(*first);
-  EXPECT_EQ(reader.line_number(), 2u);
-  auto second = reader.next(r);
-  ASSERT_FALSE(second);
-  EXPECT_EQ(second.error().line, 4u);
-  EXPECT_EQ(second.error().message.rfind("test.log:4: bad data", 0), 0u) << second.error().message;
-  EXPECT_EQ(reader.skipped_lines(), 2u);
+LogReadOptions candump_options(bool skip = false) {
+  LogReadOptions options;
+  options.format = LogFormat::kCandump;
+  options.skip_malformed = skip;
+  return options;
 }
 
-TEST(CandumpReader, SkipAndCount) {
-  auto reader = CandumpReader::from_string(
+TEST(CandumpReader, StopsAtTheFirstLineThatIsNoRecordWithFileLineAndColumn) {
+  auto reader = LogReader::from_bytes("(1.000000) vcan0 123#11\n\n# header\n(2.000000) vcan0 123#1\n", "test.log",
+                                      candump_options());
+  ASSERT_TRUE(reader) << reader.error().message;
+  LogRecord r;
+  auto first = reader->next(r);
+  ASSERT_TRUE(first);
+  EXPECT_TRUE(*first);
+  auto second = reader->next(r);  // the blank line is nothing; "# header" is no record
+  ASSERT_FALSE(second);
+  EXPECT_EQ(second.error().kind, ErrorKind::kBadData);
+  EXPECT_EQ(second.error().message.rfind("test.log:3:1: not a candump record", 0), 0u) << second.error().message;
+  EXPECT_NE(second.error().message.find("\"# header\""), std::string::npos) << second.error().message;
+}
+
+TEST(CandumpReader, SkipMalformedCountsAndKeepsTheFirstMessages) {
+  auto reader = LogReader::from_bytes(
       "(1.000000) vcan0 123#11\nxx\n(2.000000) vcan0 123#1\n(bad\n(3.000000) vcan0 123#33", "m.log",
-      ReadMode::kSkipAndCount);
+      candump_options(true));
+  ASSERT_TRUE(reader);
   LogRecord r;
   int records = 0;
   for (;;) {
-    auto next = reader.next(r);
+    auto next = reader->next(r);
     ASSERT_TRUE(next);
     if (!*next) break;
     ++records;
   }
   EXPECT_EQ(records, 2);
   EXPECT_EQ(r.frame.data[0], 0x33);  // last line without a newline is read
-  EXPECT_EQ(reader.records(), 2u);
-  EXPECT_EQ(reader.malformed_lines(), 2u);
-  EXPECT_EQ(reader.skipped_lines(), 1u);
-  ASSERT_EQ(reader.first_errors().size(), 2u);
-  EXPECT_EQ(reader.first_errors()[0].rfind("m.log:3: ", 0), 0u);
-  EXPECT_EQ(reader.first_errors()[1].rfind("m.log:4: bad timestamp", 0), 0u);
+  EXPECT_EQ(reader->records(), 2u);
+  EXPECT_EQ(reader->malformed(), 3u);
+  EXPECT_EQ(reader->skipped(), 0u);
+  ASSERT_EQ(reader->first_errors().size(), 3u);
+  EXPECT_EQ(reader->first_errors()[0].rfind("m.log:2:1: not a candump record", 0), 0u);
+  EXPECT_EQ(reader->first_errors()[1].rfind("m.log:3:22: bad data", 0), 0u) << reader->first_errors()[1];
+  EXPECT_EQ(reader->first_errors()[2].rfind("m.log:4:2: bad timestamp", 0), 0u) << reader->first_errors()[2];
+  EXPECT_EQ(reader->summary(), "2 records, 3 malformed records skipped");
 }
 
 TEST(CandumpReader, MissingFileIsAnIoError) {
-  auto reader = CandumpReader::open("/nonexistent/dir/x.log");
+  auto reader = LogReader::open("/nonexistent/dir/x.log");
   ASSERT_FALSE(reader);
-  EXPECT_TRUE(reader.error().io);
+  EXPECT_EQ(reader.error().kind, ErrorKind::kIo);
   EXPECT_NE(reader.error().message.find("/nonexistent/dir/x.log: "), std::string::npos);
 }
 
 TEST(CandumpWriter, FileRoundTrip) {
   const auto path = std::filesystem::temp_directory_path() / ("anglegw_candump_" + std::to_string(::getpid()) + ".log");
   {
-    auto writer = CandumpWriter::open(path.string());
+    auto writer = LogWriter::open(path.string());
     ASSERT_TRUE(writer);
+    EXPECT_EQ(writer->format(), LogFormat::kCandump);
     Frame f;
     f.id = 0x321;
     f.length = 2;
@@ -306,7 +323,7 @@ TEST(CandumpWriter, FileRoundTrip) {
     ASSERT_TRUE(writer->write(f, "vcan1"));
     f.flags = kFlagFd | kFlagBrs;
     f.length = 12;
-    ASSERT_TRUE(writer->write(f, "vcan1"));
+    ASSERT_TRUE(writer->write(f, "vcan1", Direction::kTx));
     EXPECT_EQ(writer->records(), 2u);
     ASSERT_TRUE(writer->close());
   }
@@ -315,8 +332,8 @@ TEST(CandumpWriter, FileRoundTrip) {
   std::getline(in, line1);
   std::getline(in, line2);
   EXPECT_EQ(line1, "(1700000000.123456) vcan1 321#AB00");
-  EXPECT_EQ(line2, "(1700000000.123456) vcan1 321##1AB0000000000000000000000");
-  auto reader = CandumpReader::open(path.string());
+  EXPECT_EQ(line2, "(1700000000.123456) vcan1 321##1AB0000000000000000000000 T");
+  auto reader = LogReader::open(path.string());
   ASSERT_TRUE(reader);
   LogRecord r;
   ASSERT_TRUE(reader->next(r).value_or(false));
@@ -324,14 +341,15 @@ TEST(CandumpWriter, FileRoundTrip) {
   ASSERT_TRUE(reader->next(r).value_or(false));
   EXPECT_TRUE(r.frame.is_fd());
   EXPECT_EQ(r.frame.length, 12);
+  EXPECT_EQ(r.direction, Direction::kTx);
   EXPECT_FALSE(reader->next(r).value_or(true));
   std::filesystem::remove(path);
 }
 
 TEST(CandumpWriter, UnwritablePathIsAnIoError) {
-  auto writer = CandumpWriter::open("/nonexistent/dir/out.log");
+  auto writer = LogWriter::open("/nonexistent/dir/out.log");
   ASSERT_FALSE(writer);
-  EXPECT_TRUE(writer.error().io);
+  EXPECT_EQ(writer.error().kind, ErrorKind::kIo);
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 #include "anglegw/dbc/codec.hpp"
 #include "anglegw/dbc/parser.hpp"
 #include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/protocol/e2e.hpp"
 #include "test_files.hpp"
 
@@ -765,7 +766,7 @@ TEST(SimulateCliTest, TruthMatchesDecodedLog) {
   const auto rows = read_csv(truth, header);
   ASSERT_EQ(header, (std::vector<std::string>{"timestamp_s", "angle_deg", "x_raw", "y_raw", "temperature_c", "counter",
                                               "status", "fault"}));
-  auto reader = protocol::CandumpReader::open(log.string());
+  auto reader = protocol::LogReader::open(log.string());
   ASSERT_TRUE(reader.has_value());
   protocol::LogRecord rec;
   std::size_t row = 0, refs = 0;

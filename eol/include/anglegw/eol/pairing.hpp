@@ -1,6 +1,6 @@
 #pragma once
 // EOL bench data: collects the sensor samples (SENSOR_RAW), the reference encoder (REF_ANGLE) and
-// the gateway's CALIB_PARAMS from a frame stream (a candump log or a live capture), with E2E and
+// the gateway's CALIB_PARAMS from a frame stream (a log or a live capture), with E2E and
 // status checks, and pairs each sensor sample with a reference angle:
 //
 //   stepping bench   a sample is paired with the latest REF_ANGLE when that frame says
@@ -22,9 +22,11 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/e2e.hpp"
 #include "anglegw/protocol/frame.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/protocol/roles.hpp"
 
 namespace anglegw::eol {
@@ -60,7 +62,9 @@ struct EolLog {
   std::uint64_t rejected_e2e = 0;       // SENSOR_RAW rejected by E2E (CRC, length, repeated counter)
   std::uint64_t rejected_reference_e2e = 0;  // REF_ANGLE rejected by E2E
   std::uint64_t rejected_status = 0;    // SENSOR_RAW with SENSOR_STATUS != OK or undecodable
-  std::uint64_t malformed_lines = 0;    // log lines skipped
+  std::uint64_t malformed_lines = 0;    // malformed records skipped (--skip-malformed)
+  std::uint64_t skipped_lines = 0;      // comments, other events and objects of the log
+  std::vector<std::string> first_errors;  // "file:line:col: reason" of the first malformed records
 };
 
 // Feeds frames of one sensor into an EolLog. `roles` must outlive the collector.
@@ -81,8 +85,10 @@ class EolCollector {
   EolLog log_;
 };
 
-// Reads a candump log ('-' = stdin) through an EolCollector; malformed lines are skipped and counted.
-[[nodiscard]] Result<EolLog, std::string> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles);
+// Reads a log ('-' = stdin; candump, ASC or BLF) through an EolCollector. A malformed record is an
+// error unless options.skip_malformed counts it.
+[[nodiscard]] Result<EolLog, Error> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles,
+                                                const protocol::LogReadOptions& options = {});
 
 enum class BenchKind : std::uint8_t { kAuto, kStepping, kContinuous };
 [[nodiscard]] const char* to_string(BenchKind kind) noexcept;  // "auto", "stepping", "continuous"

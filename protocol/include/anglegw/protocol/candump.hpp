@@ -4,39 +4,26 @@
 // standard (3 hex digits) and extended (8) ids, RTR `R` with optional length digit, CAN FD `##`
 // + flags nibble (BRS 1, ESI 2, FDF 4: old ##0/##1 and new ##4/##5 both read) up to 64 bytes,
 // error frames (8-digit id with the 0x20000000 error flag), '.' separators in data, 6- or 9-digit
-// fractions (6 written by default: Debian's canplayer reads only 6), lines not starting with '('
-// skipped as canplayer does.
+// fractions (6 written by default: Debian's canplayer reads only 6), the direction marker newer
+// candump versions append (" R" received, " T" transmitted: kept in LogRecord::direction, written
+// back when known). Files are read and written through log_io.hpp (LogReader, LogWriter).
 
-#include <array>
 #include <cstddef>
 #include <cstdint>
-#include <cstdio>
-#include <memory>
 #include <span>
-#include <string>
 #include <string_view>
-#include <vector>
 
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/frame.hpp"
+#include "anglegw/protocol/log_record.hpp"
 
 namespace anglegw::protocol {
 
-inline constexpr std::size_t kMaxInterfaceNameLength = 15;  // IFNAMSIZ - 1
 // Longest line format_candump_line() produces, without the newline.
-inline constexpr std::size_t kMaxCandumpLineLength = 1 + 20 + 1 + 9 + 2 + kMaxInterfaceNameLength + 1 + 8 + 3 + 128;
-
-struct LogRecord {
-  Frame frame;
-  std::array<char, kMaxInterfaceNameLength + 1> interface{};  // NUL-terminated
-
-  [[nodiscard]] std::string_view interface_name() const;
-  // Copies at most kMaxInterfaceNameLength characters.
-  void set_interface_name(std::string_view name);
-};
+inline constexpr std::size_t kMaxCandumpLineLength = 1 + 20 + 1 + 9 + 2 + kMaxInterfaceNameLength + 1 + 8 + 3 + 128 + 2;
 
 enum class CandumpErrorCode : std::uint8_t {
-  kNotARecord,     // line does not start with '(' (comments, blank lines): skipped by readers
+  kNotARecord,     // line does not start with '(': not a candump record
   kBadTimestamp,   // "(sec.frac)" malformed, or the fraction is not 6 or 9 digits
   kBadInterface,   // missing, or longer than 15 characters
   kBadId,          // not 3 or 8 hex digits, or out of range
@@ -62,78 +49,14 @@ struct CandumpError {
 
 enum class FractionDigits : std::uint8_t { k6 = 6, k9 = 9 };
 
-// Writes "(sec.frac) iface frame" (no newline) into `out`; returns the length, or 0 if `out` is
-// too small (kMaxCandumpLineLength always suffices). Lowercase never: hex digits are uppercase.
+// Writes "(sec.frac) iface frame" (no newline; " R" or " T" after it when the record's direction is
+// known) into `out`; returns the length, or 0 if `out` is too small (kMaxCandumpLineLength always
+// suffices). Lowercase never: hex digits are uppercase.
 std::size_t format_candump_line(const LogRecord& record, std::span<char> out,
                                 FractionDigits digits = FractionDigits::k6);
 std::size_t format_candump_line(const Frame& frame, std::string_view interface, std::span<char> out,
-                                FractionDigits digits = FractionDigits::k6);
+                                FractionDigits digits = FractionDigits::k6, Direction direction = Direction::kUnknown);
 // Only the frame part ("123#DEADBEEF").
 std::size_t format_candump_frame(const Frame& frame, std::span<char> out);
-
-enum class ReadMode : std::uint8_t {
-  kStopAtFirstError,  // next() fails on the first malformed line
-  kSkipAndCount,      // malformed lines are skipped and counted; the first few messages are kept
-};
-
-struct CandumpFileError {
-  std::string message;  // "file:line: reason", or "file: <strerror>" for I/O errors
-  std::size_t line = 0;  // 0 for I/O errors
-  bool io = false;
-};
-
-class CandumpReader {
- public:
-  [[nodiscard]] static Result<CandumpReader, CandumpFileError> open(const std::string& path,
-                                                                    ReadMode mode = ReadMode::kStopAtFirstError);
-  // Reads from memory (tests, stdin already slurped); `name` is used in messages.
-  [[nodiscard]] static CandumpReader from_string(std::string text, std::string name,
-                                                 ReadMode mode = ReadMode::kStopAtFirstError);
-
-  CandumpReader(CandumpReader&&) noexcept;
-  CandumpReader& operator=(CandumpReader&&) noexcept;
-  ~CandumpReader();
-
-  // true: `out` holds the next record; false: end of input.
-  [[nodiscard]] Result<bool, CandumpFileError> next(LogRecord& out);
-
-  [[nodiscard]] std::size_t line_number() const;    // of the line last read
-  [[nodiscard]] std::size_t records() const;        // records returned
-  [[nodiscard]] std::size_t skipped_lines() const;  // lines not starting with '('
-  [[nodiscard]] std::size_t malformed_lines() const;  // skipped in kSkipAndCount mode
-  [[nodiscard]] const std::vector<std::string>& first_errors() const;  // up to 10 "file:line: reason"
-
-  struct Impl;
-
- private:
-  explicit CandumpReader(std::unique_ptr<Impl> impl);
-  std::unique_ptr<Impl> impl_;
-};
-
-class CandumpWriter {
- public:
-  // Creates or truncates `path`.
-  [[nodiscard]] static Result<CandumpWriter, CandumpFileError> open(const std::string& path,
-                                                                    FractionDigits digits = FractionDigits::k6);
-  // Writes to an existing stream (e.g. stdout); not closed by the writer.
-  [[nodiscard]] static CandumpWriter to_stream(std::FILE* stream, std::string name,
-                                               FractionDigits digits = FractionDigits::k6);
-
-  CandumpWriter(CandumpWriter&&) noexcept;
-  CandumpWriter& operator=(CandumpWriter&&) noexcept;
-  ~CandumpWriter();  // flushes and closes (errors ignored: call close() to see them)
-
-  [[nodiscard]] Result<void, CandumpFileError> write(const LogRecord& record);
-  [[nodiscard]] Result<void, CandumpFileError> write(const Frame& frame, std::string_view interface);
-  [[nodiscard]] Result<void, CandumpFileError> flush();
-  [[nodiscard]] Result<void, CandumpFileError> close();
-  [[nodiscard]] std::size_t records() const;
-
-  struct Impl;
-
- private:
-  explicit CandumpWriter(std::unique_ptr<Impl> impl);
-  std::unique_ptr<Impl> impl_;
-};
 
 }  // namespace anglegw::protocol
