@@ -1,11 +1,13 @@
 // Interoperability with can-utils on vcan: frames we send appear in `candump -L`, logs we write play
-// with `canplayer`, logs `candump -l` writes parse; and `anglegw monitor` prints what cangen sends.
+// with `canplayer`, logs `candump -l` writes parse; `anglegw monitor` prints what cangen sends and
+// writes what it receives into ASC and BLF logs.
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "anglegw/protocol/candump.hpp"
@@ -252,6 +254,87 @@ TEST_F(InteropVcan, MonitorPrintsWhatCangenSends) {
   Child missing({test::cli_path().string(), "monitor", "--iface", "vcan9"}, dir / "m.txt", dir / "m.err");
   EXPECT_EQ(missing.wait(), 3);
   EXPECT_NE(read_text(dir / "m.err").find("anglegw: monitor: vcan9"), std::string::npos) << read_text(dir / "m.err");
+  std::filesystem::remove_all(dir);
+}
+
+std::vector<LogRecord> read_log_file(const std::filesystem::path& path, const std::string& map) {
+  LogReadOptions options;
+  options.channels = ChannelMap::parse(map).value();
+  auto reader = LogReader::open(path.string(), options);
+  std::vector<LogRecord> records;
+  if (!reader) {
+    ADD_FAILURE() << reader.error().message;
+    return records;
+  }
+  LogRecord record;
+  for (;;) {
+    auto next = reader->next(record);
+    if (!next) {
+      ADD_FAILURE() << next.error().message;
+      break;
+    }
+    if (!*next) break;
+    records.push_back(record);
+  }
+  return records;
+}
+
+TEST_F(InteropVcan, MonitorWritesWhatItReceivesIntoAscAndBlfLogs) {
+  const auto dir = test::scratch_dir("monitor-output");
+  TransportOptions options;
+  options.interface = "vcan0";
+  options.receive_nothing = true;
+  Transport tx = open_or_fail(options);
+  const auto frames = sample_frames();  // classic, extended, remote, FD with BRS/ESI, empty FD
+
+  // ASC: flushed as frames arrive, so the probes show when the monitor listens.
+  {
+    Child monitor({test::cli_path().string(), "monitor", "--iface", "vcan0", "--output", (dir / "m.asc").string(),
+                   "--channel-map", "1=vcan0"},
+                  dir / "asc.out", dir / "asc.err");
+    ASSERT_TRUE(probe_until_seen(tx, dir / "m.asc", " 7EF ")) << "monitor wrote nothing: " << read_text(dir / "asc.err");
+    ASSERT_EQ(tx.send_batch(frames).value_or(0), frames.size());
+    ASSERT_EQ(tx.send(frame_of("7EE#EE")).value_or(0), 1u);
+    ASSERT_TRUE(test::wait_until([&] { return contains(dir / "m.asc", " 7EE "); }, std::chrono::milliseconds(5000)));
+    EXPECT_EQ(monitor.terminate(), 0) << read_text(dir / "asc.err");
+    std::vector<LogRecord> got;
+    for (const LogRecord& r : read_log_file(dir / "m.asc", "1=vcan0"))
+      if (r.frame.id != 0x7EF && r.frame.id != 0x7EE) got.push_back(r);
+    ASSERT_EQ(got.size(), frames.size());
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      expect_same(frames[i], got[i].frame);
+      EXPECT_EQ(got[i].interface_name(), "vcan0");
+    }
+    EXPECT_NE(read_text(dir / "m.asc").find("End TriggerBlock"), std::string::npos) << "closed on SIGTERM";
+  }
+
+  // BLF: containers are written when full, so the monitor stops itself after --count frames while
+  // the frames go round; the log then holds a run of them in order.
+  constexpr std::size_t kCount = 500;
+  Child monitor({test::cli_path().string(), "monitor", "--iface", "vcan0", "--output", (dir / "m.blf").string(),
+                 "--count", std::to_string(kCount), "--channel-map", "1=vcan0"},
+                dir / "blf.out", dir / "blf.err");
+  std::size_t sent = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (monitor.running() && std::chrono::steady_clock::now() < deadline) {
+    (void)tx.send(frames[sent % frames.size()]);
+    ++sent;
+    if (sent % frames.size() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  EXPECT_EQ(monitor.wait(), 0) << read_text(dir / "blf.err");
+  const auto got = read_log_file(dir / "m.blf", "1=vcan0");
+  ASSERT_EQ(got.size(), kCount);
+  std::size_t phase = frames.size();
+  for (std::size_t k = 0; k < frames.size(); ++k)
+    if (got[0].frame.id == frames[k].id && got[0].frame.flags == frames[k].flags) phase = k;
+  ASSERT_LT(phase, frames.size()) << "the first record is none of the frames sent";
+  std::int64_t last = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    expect_same(frames[(phase + i) % frames.size()], got[i].frame);
+    EXPECT_EQ(got[i].interface_name(), "vcan0");
+    EXPECT_GE(got[i].frame.timestamp_ns, last) << "kernel receive times, in order";
+    last = got[i].frame.timestamp_ns;
+  }
   std::filesystem::remove_all(dir);
 }
 

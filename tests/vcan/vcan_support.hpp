@@ -71,6 +71,15 @@ class Child {
     }
   }
   [[nodiscard]] bool started() const { return pid_ > 0; }
+  // Still running (not yet exited and reaped)?
+  [[nodiscard]] bool running() {
+    if (done_ || pid_ <= 0) return false;
+    int status = 0;
+    if (::waitpid(pid_, &status, WNOHANG) != pid_) return true;
+    done_ = true;
+    code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return false;
+  }
   // Exit code (128+signal when killed by a signal); after `timeout` the child is killed and the
   // test fails, so that a stuck tool never hangs the suite.
   int wait(std::chrono::milliseconds timeout = std::chrono::milliseconds(20000)) {

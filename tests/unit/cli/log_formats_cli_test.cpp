@@ -10,7 +10,9 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
+#include <cstdio>
 #include <fstream>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -222,6 +224,113 @@ TEST(LogFormatsCli, AscCommentsAndEventsAreSkippedAndCountedNeverSilently) {
                     dir);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("1 record, 3 comment and event lines skipped"), std::string::npos) << r.err;
+}
+
+// A candump log of every frame kind with a direction on every line (so that no information is
+// missing from ASC and BLF), two interfaces, whole microseconds.
+std::string mixed_candump(std::uint64_t seed, std::size_t count) {
+  std::printf("mixed candump log: seed %llu, %zu lines\n", static_cast<unsigned long long>(seed), count);
+  std::mt19937_64 rng(seed);
+  std::string text;
+  std::uint64_t us = 1'700'000'000'000'000ull + rng() % 1'000'000;
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  auto bytes = [&](std::size_t n) {
+    std::string b;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto v = static_cast<unsigned>(rng() & 0xFF);
+      b += kHex[v >> 4];
+      b += kHex[v & 0xF];
+    }
+    return b;
+  };
+  auto id_text = [&](bool extended) {
+    char id[16];
+    if (extended) std::snprintf(id, sizeof id, "%08X", static_cast<unsigned>(rng() & 0x1FFFFFFF));
+    else std::snprintf(id, sizeof id, "%03X", static_cast<unsigned>(rng() & 0x7FF));
+    return std::string(id);
+  };
+  constexpr std::size_t kFd[] = {0, 3, 8, 12, 16, 20, 24, 32, 48, 64};
+  for (std::size_t i = 0; i < count; ++i) {
+    us += 1 + rng() % 2000;
+    char stamp[32];
+    std::snprintf(stamp, sizeof stamp, "(%llu.%06llu) ", static_cast<unsigned long long>(us / 1'000'000),
+                  static_cast<unsigned long long>(us % 1'000'000));
+    const std::string iface = (rng() & 3) == 0 ? "vcan1 " : "vcan0 ";
+    const char* dir = (rng() & 1) != 0 ? " T" : " R";
+    std::string frame;
+    switch (rng() % 5) {
+      case 0: frame = id_text((rng() & 1) != 0) + "#" + bytes(rng() % 9); break;
+      case 1: {
+        const auto length = rng() % 9;  // candump writes a remote frame of length 0 as "#R"
+        frame = id_text((rng() & 1) != 0) + "#R" + (length == 0 ? std::string() : std::to_string(length));
+        break;
+      }
+      case 2: frame = id_text((rng() & 1) != 0) + "##" + std::to_string(rng() % 4) + bytes(kFd[rng() % std::size(kFd)]); break;
+      case 3: frame = id_text((rng() & 1) != 0) + "#" + bytes(8); break;
+      default: {
+        char id[16];
+        std::snprintf(id, sizeof id, "%08X", 0x20000000u | static_cast<unsigned>(rng() & 0x1FF) | 1u);
+        frame = std::string(id) + "#" + bytes(8);
+        dir = "";  // error frames carry no direction
+      }
+    }
+    text += stamp + iface + frame + dir + "\n";
+  }
+  return text;
+}
+
+TEST(LogFormatsCli, ConvertRoundTripsEveryFrameKindExactly) {
+  TempDir dir;
+  const std::string original = mixed_candump(18, 4000);
+  write_text(dir / "in.log", original);
+  for (const char* ext : {"asc", "blf"}) {
+    const auto middle = dir / (std::string("mid.") + ext);
+    const CliRun there = run("convert " + (dir / "in.log").string() + " " + middle.string() + " --channel-map 1=vcan0,2=vcan1", dir);
+    ASSERT_EQ(there.code, 0) << there.err;
+    EXPECT_NE(there.out.find("(candump) -> " + middle.string() + " (" + ext + "): 4000 records"), std::string::npos) << there.out;
+    const CliRun back = run("convert --json " + middle.string() + " " + (dir / "back.log").string() +
+                                " --channel-map 1=vcan0,2=vcan1",
+                            dir);
+    ASSERT_EQ(back.code, 0) << back.err;
+    const auto j = nlohmann::json::parse(back.out, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << back.out;
+    EXPECT_EQ(j.value("input_format", ""), ext);
+    EXPECT_EQ(j.value("records", 0), 4000);
+    EXPECT_EQ(j.value("skipped", -1), 0);
+    EXPECT_TRUE(read_text(dir / "back.log") == original) << "candump -> " << ext << " -> candump, byte for byte: see "
+                                                      << shell("diff " + (dir / "in.log").string() + " " +
+                                                               (dir / "back.log").string() + " | head -5");
+  }
+  const CliRun same = run("convert " + (dir / "in.log").string() + " " + (dir / "in.log").string(), dir);
+  EXPECT_EQ(same.code, 2) << same.err;
+  EXPECT_EQ(read_text(dir / "in.log"), original) << "the input is never overwritten";
+  ASSERT_EQ(shell("{ " + cli_path().string() + " convert " + (dir / "in.log").string() + " - --output-format blf 2> " +
+                  (dir / "pipe.err").string() + "; echo $? > " + (dir / "pipe.rc").string() + "; } | cat > /dev/null"),
+            0);
+  EXPECT_EQ(read_text(dir / "pipe.rc"), "2\n") << "a usage error";
+  EXPECT_NE(read_text(dir / "pipe.err").find("BLF needs a seekable file"), std::string::npos) << read_text(dir / "pipe.err");
+}
+
+TEST(LogFormatsCli, DbcDecodeAndCalibrateReadAscAndBlfAsTheyReadCandump) {
+  TempDir dir;
+  const auto log = bench_log(dir);
+  const std::string dbc = (source_dir() / "dbc/anglegw.dbc").string();
+  const CliRun decoded = run("dbc decode " + dbc + " " + log.string(), dir);
+  ASSERT_EQ(decoded.code, 0) << decoded.err;
+  const CliRun calibrated = run("calibrate --json --log " + log.string(), dir);
+  ASSERT_EQ(calibrated.code, 0) << calibrated.err;
+  for (const char* ext : {"asc", "blf"}) {
+    const auto converted = dir / (std::string("bench.") + ext);
+    ASSERT_EQ(run("convert " + log.string() + " " + converted.string(), dir).code, 0);
+    const CliRun d = run("dbc decode --channel-map 1=vcan0 " + dbc + " " + converted.string(), dir);
+    ASSERT_EQ(d.code, 0) << d.err;
+    EXPECT_EQ(d.out, decoded.out) << ext;
+    const CliRun c = run("calibrate --json --log " + converted.string(), dir);
+    ASSERT_EQ(c.code, 0) << c.err;
+    EXPECT_EQ(c.out, calibrated.out) << ext;
+    const CliRun stdin_decode = run("dbc decode --channel-map 1=vcan0 " + dbc + " < " + converted.string(), dir);
+    EXPECT_EQ(stdin_decode.out, decoded.out) << ext << " on standard input";
+  }
 }
 
 }  // namespace
