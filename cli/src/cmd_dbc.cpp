@@ -273,7 +273,8 @@ void register_dbc(CLI::App& app, int& exit_code) {
                      "json (default: one object per frame) or csv (one row per frame, one column per signal)")
       ->check(CLI::IsMember({"json", "csv"}));
   decode->add_option("--message", dec->messages,
-                     "CSV: the messages (names or ids) whose frames and signals to write (repeatable; default all)");
+                     "CSV: the messages (names or ids) whose frames and signals to write (repeatable; default all)")
+      ->allow_extra_args(false);
   add_log_input_options(*decode, dec->log);
   add_load_flags(decode, dec_flags);
   decode->callback([=, &exit_code] { exit_code = run_decode(*dec_file, *dec_log, *dec_flags, *dec); });

@@ -5,7 +5,6 @@
 
 #include <cctype>
 #include <charconv>
-#include <limits>
 
 #include "anglegw/protocol/candump.hpp"
 #include "asc_format.hpp"
@@ -83,8 +82,9 @@ bool parse_id(std::string_view text, int base, std::uint32_t& id, bool& extended
   return parse_unsigned(text, base, extended ? kMaxExtendedId : kMaxStandardId, id);
 }
 
-// "12.345678" (1 to 9 fraction digits) -> nanoseconds.
+// "12.345678" (1 to 9 fraction digits) -> nanoseconds; at most what int64 nanoseconds hold.
 bool parse_seconds(std::string_view text, std::int64_t& ns) {
+  constexpr std::int64_t kMaxSeconds = 9'223'372'035;
   const std::size_t dot = text.find('.');
   if (dot == 0 || dot == std::string_view::npos || dot > 10 || text.size() - dot - 1 < 1 || text.size() - dot - 1 > 9)
     return false;
@@ -93,6 +93,7 @@ bool parse_seconds(std::string_view text, std::int64_t& ns) {
     if (!std::isdigit(static_cast<unsigned char>(text[i]))) return false;
     seconds = seconds * 10 + (text[i] - '0');
   }
+  if (seconds > kMaxSeconds) return false;
   std::int64_t fraction = 0;
   std::int64_t scale = 100'000'000;
   for (std::size_t i = dot + 1; i < text.size(); ++i, scale /= 10) {
@@ -203,13 +204,15 @@ class AscDecoder final : public Decoder {
     const std::string_view stamp = tokens.next();
     std::int64_t offset_ns = 0;
     if (!parse_seconds(stamp, offset_ns)) return bad(tokens.column(stamp), "bad timestamp: expected seconds with a fraction");
-    const std::int64_t when_ns = relative_ ? last_ns_ + offset_ns : offset_ns;
+    std::int64_t when_ns = offset_ns;
+    std::int64_t timestamp_ns = 0;
+    if ((relative_ && __builtin_add_overflow(last_ns_, offset_ns, &when_ns)) ||
+        __builtin_add_overflow(base_ns_, when_ns, &timestamp_ns))
+      return bad(tokens.column(stamp), "timestamp out of range");
     last_ns_ = when_ns;
     events_seen_ = true;
-    if (when_ns > std::numeric_limits<std::int64_t>::max() - base_ns_)
-      return bad(tokens.column(stamp), "timestamp out of range");
     out = LogRecord{};
-    out.frame.timestamp_ns = base_ns_ + when_ns;
+    out.frame.timestamp_ns = timestamp_ns;
 
     const std::string_view kind = tokens.next();
     if (kind == "CANFD") return fd_event(tokens, out);

@@ -80,7 +80,9 @@ class AscEncoder final : public Encoder {
       if (auto written = header(start_ns_); !written) return written;
       started_ = true;
     }
-    std::int64_t offset_ns = f.timestamp_ns - start_ns_;
+    std::int64_t offset_ns = 0;
+    if (__builtin_sub_overflow(f.timestamp_ns, start_ns_, &offset_ns))
+      return unexpected(Error::bad_data(out_.name() + ": a record too far in time from the log's start"));
     if (offset_ns < 0) {
       offset_ns = 0;
       ++clamped_;

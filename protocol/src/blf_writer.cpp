@@ -46,7 +46,9 @@ class BlfEncoder final : public Encoder {
 
   Result<void, Error> write(const Frame& f, std::string_view interface, Direction direction) override {
     if (objects_ == 0) start_ns_ = floor_to_millisecond(f.timestamp_ns);
-    std::int64_t offset_ns = f.timestamp_ns - start_ns_;
+    std::int64_t offset_ns = 0;
+    if (__builtin_sub_overflow(f.timestamp_ns, start_ns_, &offset_ns))
+      return unexpected(Error::bad_data(out_.name() + ": a record too far in time from the log's start"));
     if (offset_ns < 0) {
       offset_ns = 0;
       ++clamped_;

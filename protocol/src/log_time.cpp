@@ -92,7 +92,7 @@ LocalTime to_local_time(std::int64_t epoch_ns) {
 }
 
 std::optional<std::int64_t> from_local_time(const LocalTime& t) {
-  if (t.year < 1900 || t.year > 9999 || t.month < 1 || t.month > 12 || t.day < 1 || t.day > 31 || t.hour < 0 ||
+  if (t.year < 1000 || t.year > 9999 || t.month < 1 || t.month > 12 || t.day < 1 || t.day > 31 || t.hour < 0 ||
       t.hour > 23 || t.minute < 0 || t.minute > 59 || t.second < 0 || t.second > 60 || t.millisecond < 0 ||
       t.millisecond > 999)
     return std::nullopt;
