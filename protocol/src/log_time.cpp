@@ -107,7 +107,11 @@ std::optional<std::int64_t> from_local_time(const LocalTime& t) {
   const std::time_t seconds = std::mktime(&tm);
   if (seconds == static_cast<std::time_t>(-1) && !(tm.tm_year == 69 && tm.tm_mon == 11 && tm.tm_mday == 31)) return std::nullopt;
   if (tm.tm_mday != t.day) return std::nullopt;  // 31 February
-  return static_cast<std::int64_t>(seconds) * 1'000'000'000 + static_cast<std::int64_t>(t.millisecond) * kNsPerMs;
+  std::int64_t ns = 0;
+  if (__builtin_mul_overflow(static_cast<std::int64_t>(seconds), std::int64_t{1'000'000'000}, &ns) ||
+      __builtin_add_overflow(ns, static_cast<std::int64_t>(t.millisecond) * kNsPerMs, &ns))
+    return std::nullopt;  // beyond int64 nanoseconds (before 1677 or after 2262)
+  return ns;
 }
 
 std::int64_t floor_to_millisecond(std::int64_t epoch_ns) {

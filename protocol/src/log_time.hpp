@@ -16,7 +16,8 @@ struct LocalTime {
 
 // The local time of `epoch_ns`, truncated to the millisecond.
 [[nodiscard]] LocalTime to_local_time(std::int64_t epoch_ns);
-// Nanoseconds since the epoch of a local time; nothing for an impossible date.
+// Nanoseconds since the epoch of a local time; nothing for an impossible date or one beyond
+// int64 nanoseconds (1677 to 2262).
 [[nodiscard]] std::optional<std::int64_t> from_local_time(const LocalTime& t);
 // `epoch_ns` truncated to the millisecond (towards the past).
 [[nodiscard]] std::int64_t floor_to_millisecond(std::int64_t epoch_ns);
