@@ -26,19 +26,7 @@ python=/usr/bin/python3
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-# "cpu_s wall_s maxrss_kib" of one run (rusage of the child from wait4), stdout to /dev/null.
-measure() {
-  "$python" -c '
-import os, sys, time
-t = time.monotonic()
-pid = os.fork()
-if pid == 0:
-    fd = os.open(os.devnull, os.O_WRONLY); os.dup2(fd, 1)
-    os.execvp(sys.argv[1], sys.argv[1:])
-_, status, ru = os.wait4(pid, 0)
-if status != 0: sys.exit("measure: %s failed" % " ".join(sys.argv[1:]))
-print("%.4f %.4f %d" % (ru.ru_utime + ru.ru_stime, time.monotonic() - t, ru.ru_maxrss))' "$@"
-}
+measure() { "$python" "$here/bench/measure.py" "$@"; }  # "cpu_s wall_s maxrss_kib" of one run
 median() { sort -g -k"$2" "$1" | awk -v c="$2" '{v[NR]=$c} END {printf "%.3f", v[int((NR+1)/2)]}'; }
 peak() { sort -g -k3 "$1" | tail -n 1 | awk '{printf "%.1f", $3 / 1024}'; }
 

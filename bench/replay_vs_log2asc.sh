@@ -17,19 +17,7 @@ echo "input: $(wc -l < "$tmp/in.log") lines, $(stat -c %s "$tmp/in.log") bytes; 
 "$anglegw" run --replay "$tmp/in.log" --output "$tmp/out.log" --calib "$tmp/none.json" --no-persist > /dev/null
 log2asc -I "$tmp/in.log" -O "$tmp/out.asc" vcan0
 echo "output: $(wc -l < "$tmp/out.log") frames (replay), $(wc -l < "$tmp/out.asc") lines (log2asc)"
-measure() {  # prints "cpu_s wall_s" (user+sys from wait4's rusage, µs resolution)
-  python3 -c '
-import os, sys, time
-t = time.monotonic()
-pid = os.fork()
-if pid == 0:
-    fd = os.open(os.devnull, os.O_WRONLY); os.dup2(fd, 1)
-    os.execvp(sys.argv[1], sys.argv[1:])
-_, status, ru = os.wait4(pid, 0)
-wall = time.monotonic() - t
-if status != 0: sys.exit("measure: %s failed" % sys.argv[1])
-print("%.4f %.4f" % (ru.ru_utime + ru.ru_stime, wall))' "$@"
-}
+measure() { python3 "$here/bench/measure.py" "$@" | cut -d" " -f1-2; }  # "cpu_s wall_s" of one run
 : > "$tmp/replay"; : > "$tmp/log2asc"
 for _ in $(seq "$rounds"); do
   measure "$anglegw" run --replay "$tmp/in.log" --output "$tmp/out.log" --calib "$tmp/none.json" --no-persist >> "$tmp/replay"

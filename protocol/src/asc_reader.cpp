@@ -108,21 +108,13 @@ enum class Outcome : std::uint8_t { kRecord, kNothing };
 
 class AscDecoder final : public Decoder {
  public:
-  AscDecoder(ByteInput& in, ReadState& state) : in_(in), state_(state) {}
+  AscDecoder(ByteInput& in, ReadState& state) : lines_(in, state), state_(state) {}
 
   Result<bool, Error> next(LogRecord& out) override {
+    std::string_view line;
     for (;;) {
-      std::string_view line;
-      auto got = in_.next_line(line, kMaxLogLineLength);
-      if (!got) {
-        if (got.error().kind != ErrorKind::kBadData) return unexpected(got.error());
-        ++line_;
-        if (auto error = state_.malformed_record(location(1) + got.error().message)) return unexpected(*error);
-        if (auto skipped = in_.skip_line(); !skipped) return unexpected(skipped.error());
-        continue;
-      }
-      if (!*got) return false;
-      ++line_;
+      auto got = lines_.next(line);
+      if (!got || !*got) return got;
       auto outcome = handle(line, out);
       if (!outcome) return unexpected(outcome.error());
       if (*outcome == Outcome::kRecord) return true;
@@ -130,9 +122,7 @@ class AscDecoder final : public Decoder {
   }
 
  private:
-  std::string location(std::size_t column) const {
-    return state_.name + ":" + std::to_string(line_) + ":" + std::to_string(column) + ": ";
-  }
+  std::string location(std::size_t column) const { return lines_.location(column); }
 
   Result<Outcome, Error> bad(std::size_t column, const std::string& message) {
     if (auto error = state_.malformed_record(location(column) + message)) return unexpected(*error);
@@ -196,7 +186,7 @@ class AscDecoder final : public Decoder {
                                         ": a log mixing relative and absolute timestamps cannot be placed in time"));
     }
     relative_ = relative;
-    stamps_line_ = line_;
+    stamps_line_ = lines_.number();
     return Outcome::kNothing;
   }
 
@@ -231,6 +221,19 @@ class AscDecoder final : public Decoder {
     return request || token == "Rx" || token == "Tx";
   }
 
+  // `count` data bytes into f.data (kRecord: all read).
+  Result<Outcome, Error> data_bytes(Tokens& tokens, std::uint32_t count, Frame& f, const std::string& what) {
+    for (std::uint32_t i = 0; i < count; ++i) {
+      const std::string_view byte = tokens.next();
+      std::uint32_t value = 0;
+      if (byte.empty()) return bad(tokens.column(byte), what + " but " + std::to_string(i) + " data bytes");
+      if (!parse_unsigned(byte, base_, 255, value) || byte.size() > 3)
+        return bad(tokens.column(byte), "bad data byte \"" + escaped_excerpt(byte) + "\"");
+      f.data[i] = static_cast<std::uint8_t>(value);
+    }
+    return Outcome::kRecord;
+  }
+
   Result<Outcome, Error> classic_event(Tokens& tokens, std::uint32_t channel, LogRecord& out) {
     Frame& f = out.frame;
     const std::string_view id = tokens.next();
@@ -257,15 +260,8 @@ class AscDecoder final : public Decoder {
     std::uint32_t dlc = 0;
     if (!parse_unsigned(dlc_text, base_, 15, dlc)) return bad(tokens.column(dlc_text), "bad DLC");
     const std::uint32_t count = dlc > 8 ? 8 : dlc;
-    for (std::uint32_t i = 0; i < count; ++i) {
-      const std::string_view byte = tokens.next();
-      std::uint32_t value = 0;
-      if (byte.empty())
-        return bad(tokens.column(byte), "DLC " + std::string(dlc_text) + " but " + std::to_string(i) + " data bytes");
-      if (!parse_unsigned(byte, base_, 255, value) || byte.size() > 3)
-        return bad(tokens.column(byte), "bad data byte \"" + escaped_excerpt(byte) + "\"");
-      f.data[i] = static_cast<std::uint8_t>(value);
-    }
+    if (auto bytes = data_bytes(tokens, count, f, "DLC " + std::string(dlc_text)); !bytes || *bytes != Outcome::kRecord)
+      return bytes;
     f.length = static_cast<std::uint8_t>(count);
     return finish(channel, out);  // what follows the data ("Length = ...", "BitCount = ...") is CANoe's
   }
@@ -297,15 +293,8 @@ class AscDecoder final : public Decoder {
     std::uint32_t length = 0;
     if (!parse_unsigned(length_text, 10, kMaxFdLength, length))
       return bad(tokens.column(length_text), "bad data length (0 to 64)");
-    for (std::uint32_t i = 0; i < length; ++i) {
-      const std::string_view byte = tokens.next();
-      std::uint32_t value = 0;
-      if (byte.empty())
-        return bad(tokens.column(byte), "data length " + std::to_string(length) + " but " + std::to_string(i) + " data bytes");
-      if (!parse_unsigned(byte, base_, 255, value) || byte.size() > 3)
-        return bad(tokens.column(byte), "bad data byte \"" + escaped_excerpt(byte) + "\"");
-      f.data[i] = static_cast<std::uint8_t>(value);
-    }
+    if (auto bytes = data_bytes(tokens, length, f, "data length " + std::to_string(length)); !bytes || *bytes != Outcome::kRecord)
+      return bytes;
     tokens.next();  // message duration
     tokens.next();  // message length (bits)
     const std::string_view flags_text = tokens.next();
@@ -358,9 +347,8 @@ class AscDecoder final : public Decoder {
     return Outcome::kRecord;
   }
 
-  ByteInput& in_;
+  TextLines lines_;
   ReadState& state_;
-  std::size_t line_ = 0;
   int base_ = 16;
   bool relative_ = false;
   std::size_t stamps_line_ = 0;  // the line that declared the timestamp mode

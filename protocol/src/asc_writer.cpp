@@ -75,18 +75,13 @@ class AscEncoder final : public Encoder {
   AscEncoder(ByteOutput& out, const ChannelMap& channels) : out_(out), channels_(channels) {}
 
   Result<void, Error> write(const Frame& f, std::string_view interface, Direction direction) override {
-    if (!started_) {
-      start_ns_ = floor_to_millisecond(f.timestamp_ns);
-      if (auto written = header(start_ns_); !written) return written;
-      started_ = true;
+    const bool first = !clock_.started();
+    auto offset = clock_.offset(f.timestamp_ns, out_.name());
+    if (!offset) return unexpected(offset.error());
+    if (first) {
+      if (auto written = header(clock_.start_ns()); !written) return written;
     }
-    std::int64_t offset_ns = 0;
-    if (__builtin_sub_overflow(f.timestamp_ns, start_ns_, &offset_ns))
-      return unexpected(Error::bad_data(out_.name() + ": a record too far in time from the log's start"));
-    if (offset_ns < 0) {
-      offset_ns = 0;
-      ++clamped_;
-    }
+    const std::int64_t offset_ns = *offset;
     const unsigned channel = channels_.channel(interface);
     auto room = out_.reserve(kMaxAscLineLength);
     if (!room) return unexpected(room.error());
@@ -151,17 +146,16 @@ class AscEncoder final : public Encoder {
   Result<void, Error> flush() override { return out_.flush(); }
 
   Result<void, Error> finish() override {
-    if (!started_) {
+    if (!clock_.started()) {  // an empty log, dated now
       const auto now = std::chrono::system_clock::now().time_since_epoch();
       if (auto written = header(floor_to_millisecond(std::chrono::duration_cast<std::chrono::nanoseconds>(now).count()));
           !written)
         return written;
-      started_ = true;
     }
     return out_.write("End TriggerBlock\n");
   }
 
-  std::size_t clamped() const override { return clamped_; }
+  std::size_t clamped() const override { return clock_.clamped(); }
 
  private:
   Result<void, Error> header(std::int64_t date_ns) {
@@ -177,9 +171,7 @@ class AscEncoder final : public Encoder {
 
   ByteOutput& out_;
   ChannelAssigner channels_;
-  bool started_ = false;
-  std::int64_t start_ns_ = 0;
-  std::size_t clamped_ = 0;
+  LogClock clock_;
 };
 
 }  // namespace

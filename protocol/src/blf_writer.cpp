@@ -45,14 +45,9 @@ class BlfEncoder final : public Encoder {
   }
 
   Result<void, Error> write(const Frame& f, std::string_view interface, Direction direction) override {
-    if (objects_ == 0) start_ns_ = floor_to_millisecond(f.timestamp_ns);
-    std::int64_t offset_ns = 0;
-    if (__builtin_sub_overflow(f.timestamp_ns, start_ns_, &offset_ns))
-      return unexpected(Error::bad_data(out_.name() + ": a record too far in time from the log's start"));
-    if (offset_ns < 0) {
-      offset_ns = 0;
-      ++clamped_;
-    }
+    auto offset = clock_.offset(f.timestamp_ns, out_.name());
+    if (!offset) return unexpected(offset.error());
+    const std::int64_t offset_ns = *offset;
     last_ns_ = std::max(last_ns_, f.timestamp_ns);
     const unsigned channel = channels_.channel(interface);
     std::array<std::uint8_t, kMaxObjectBytes> object{};
@@ -107,9 +102,10 @@ class BlfEncoder final : public Encoder {
     if (used_ > 0) {
       if (auto written = emit_container(); !written) return written;
     }
-    if (objects_ == 0) {
+    std::int64_t start_ns = clock_.start_ns();
+    if (!clock_.started()) {  // an empty log, dated now
       const auto now = std::chrono::system_clock::now().time_since_epoch();
-      start_ns_ = last_ns_ = floor_to_millisecond(std::chrono::duration_cast<std::chrono::nanoseconds>(now).count());
+      start_ns = last_ns_ = floor_to_millisecond(std::chrono::duration_cast<std::chrono::nanoseconds>(now).count());
     }
     std::array<std::uint8_t, kBlfFileHeaderSize> h{};
     std::memcpy(h.data(), "LOGG", 4);
@@ -120,12 +116,12 @@ class BlfEncoder final : public Encoder {
     store_u64(h.data() + 16, out_.position());
     store_u64(h.data() + 24, uncompressed_total_);
     store_u32(h.data() + 32, static_cast<std::uint32_t>(objects_));
-    store_systemtime(h.data() + 40, start_ns_);
+    store_systemtime(h.data() + 40, start_ns);
     store_systemtime(h.data() + 56, floor_to_millisecond(last_ns_));
     return out_.write_at(0, std::string_view(reinterpret_cast<const char*>(h.data()), h.size()));
   }
 
-  std::size_t clamped() const override { return clamped_; }
+  std::size_t clamped() const override { return clock_.clamped(); }
 
  private:
   static std::uint32_t raw_id(const Frame& f) {
@@ -190,9 +186,8 @@ class BlfEncoder final : public Encoder {
   std::vector<std::uint8_t> compressed_;
   std::uint64_t objects_ = 0;
   std::uint64_t uncompressed_total_ = kBlfFileHeaderSize;
-  std::int64_t start_ns_ = 0;
+  LogClock clock_;
   std::int64_t last_ns_ = 0;
-  std::size_t clamped_ = 0;
 };
 
 }  // namespace

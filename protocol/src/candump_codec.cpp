@@ -17,41 +17,28 @@ bool blank(std::string_view line) {
 
 class CandumpDecoder final : public Decoder {
  public:
-  CandumpDecoder(ByteInput& in, ReadState& state) : in_(in), state_(state) {}
+  CandumpDecoder(ByteInput& in, ReadState& state) : lines_(in, state), state_(state) {}
 
   Result<bool, Error> next(LogRecord& out) override {
+    std::string_view line;
     for (;;) {
-      std::string_view line;
-      auto got = in_.next_line(line, kMaxLogLineLength);
-      if (!got) {
-        if (got.error().kind != ErrorKind::kBadData) return unexpected(got.error());
-        ++line_;
-        if (auto error = state_.malformed_record(location(1) + got.error().message)) return unexpected(*error);
-        if (auto skipped = in_.skip_line(); !skipped) return unexpected(skipped.error());
-        continue;
-      }
-      if (!*got) return false;
-      ++line_;
+      auto got = lines_.next(line);
+      if (!got || !*got) return got;
       if (blank(line)) continue;
       auto parsed = parse_candump_line(line);
       if (parsed) {
         out = *parsed;
         return true;
       }
-      std::string message = location(parsed.error().column + 1) + std::string(parsed.error().reason());
+      std::string message = lines_.location(parsed.error().column + 1) + std::string(parsed.error().reason());
       if (parsed.error().code == CandumpErrorCode::kNotARecord) message += ": \"" + escaped_excerpt(line) + "\"";
       if (auto error = state_.malformed_record(std::move(message))) return unexpected(*error);
     }
   }
 
  private:
-  std::string location(std::size_t column) const {
-    return state_.name + ":" + std::to_string(line_) + ":" + std::to_string(column) + ": ";
-  }
-
-  ByteInput& in_;
+  TextLines lines_;
   ReadState& state_;
-  std::size_t line_ = 0;
 };
 
 class CandumpEncoder final : public Encoder {

@@ -32,6 +32,39 @@ struct ReadState {
   [[nodiscard]] std::optional<Error> malformed_record(std::string message);
 };
 
+// The lines of a text log, numbered: a line longer than kMaxLogLineLength is a malformed record
+// (skipped past when counting), never read whole.
+class TextLines {
+ public:
+  TextLines(ByteInput& in, ReadState& state) : in_(in), state_(state) {}
+  // The next line; false at the end.
+  [[nodiscard]] Result<bool, Error> next(std::string_view& line);
+  // "file:line:column: " of the current line.
+  [[nodiscard]] std::string location(std::size_t column) const;
+  [[nodiscard]] std::size_t number() const { return number_; }
+
+ private:
+  ByteInput& in_;
+  ReadState& state_;
+  std::size_t number_ = 0;
+};
+
+// A written log's clock: its start is the first record's time truncated to the millisecond (the
+// date ASC and BLF carry); a record earlier than that is written at the start and counted.
+class LogClock {
+ public:
+  // Nanoseconds from the start to `timestamp_ns` (the first call sets the start).
+  [[nodiscard]] Result<std::int64_t, Error> offset(std::int64_t timestamp_ns, const std::string& name);
+  [[nodiscard]] bool started() const { return started_; }
+  [[nodiscard]] std::int64_t start_ns() const { return start_ns_; }
+  [[nodiscard]] std::size_t clamped() const { return clamped_; }
+
+ private:
+  bool started_ = false;
+  std::int64_t start_ns_ = 0;
+  std::size_t clamped_ = 0;
+};
+
 class Decoder {
  public:
   virtual ~Decoder() = default;

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "log_codec.hpp"
+#include "log_time.hpp"
 
 namespace anglegw::protocol {
 
@@ -133,6 +134,39 @@ std::optional<Error> ReadState::malformed_record(std::string message) {
   ++malformed;
   if (first_errors.size() < 10) first_errors.push_back(std::move(message));
   return std::nullopt;
+}
+
+Result<bool, Error> TextLines::next(std::string_view& line) {
+  for (;;) {
+    auto got = in_.next_line(line, kMaxLogLineLength);
+    if (got) {
+      if (*got) ++number_;
+      return got;
+    }
+    if (got.error().kind != ErrorKind::kBadData) return got;  // I/O
+    ++number_;
+    if (auto error = state_.malformed_record(location(1) + got.error().message)) return unexpected(*error);
+    if (auto skipped = in_.skip_line(); !skipped) return unexpected(skipped.error());
+  }
+}
+
+std::string TextLines::location(std::size_t column) const {
+  return state_.name + ":" + std::to_string(number_) + ":" + std::to_string(column) + ": ";
+}
+
+Result<std::int64_t, Error> LogClock::offset(std::int64_t timestamp_ns, const std::string& name) {
+  if (!started_) {
+    start_ns_ = floor_to_millisecond(timestamp_ns);
+    started_ = true;
+  }
+  std::int64_t offset_ns = 0;
+  if (__builtin_sub_overflow(timestamp_ns, start_ns_, &offset_ns))
+    return unexpected(Error::bad_data(name + ": a record too far in time from the log's start"));
+  if (offset_ns < 0) {
+    ++clamped_;
+    return std::int64_t{0};
+  }
+  return offset_ns;
 }
 
 std::string escaped_excerpt(std::string_view text, std::size_t limit) {

@@ -46,9 +46,8 @@ void expect_same(const Frame& a, const Frame& b) {
   }
 }
 
-std::vector<LogRecord> parse_log(const std::string& text, const std::string& name) {
+std::vector<LogRecord> records_of(Result<LogReader, Error> reader) {
   std::vector<LogRecord> records;
-  auto reader = LogReader::from_bytes(text, name);
   if (!reader) {
     ADD_FAILURE() << reader.error().message;
     return records;
@@ -64,6 +63,10 @@ std::vector<LogRecord> parse_log(const std::string& text, const std::string& nam
     records.push_back(record);
   }
   return records;
+}
+
+std::vector<LogRecord> parse_log(const std::string& text, const std::string& name) {
+  return records_of(LogReader::from_bytes(text, name));
 }
 
 bool contains(const std::filesystem::path& path, const std::string& needle) {
@@ -162,16 +165,7 @@ TEST_F(InteropVcan, LogsCandumpWritesParse) {
   ASSERT_EQ(cangen.wait(), 0) << read_text(dir / "cangen.err");
   ASSERT_EQ(candump.wait(), 0) << read_text(dir / "err.txt");
   const auto file = log_file();
-  auto reader = LogReader::open(file.string());
-  ASSERT_TRUE(reader) << reader.error().message;
-  std::vector<LogRecord> records;
-  LogRecord record;
-  for (;;) {
-    auto next = reader->next(record);
-    ASSERT_TRUE(next) << next.error().message;
-    if (!*next) break;
-    records.push_back(record);
-  }
+  const auto records = records_of(LogReader::open(file.string()));
   ASSERT_EQ(records.size(), frames.size() + kCangenFrames);
   for (std::size_t i = 0; i < frames.size(); ++i) expect_same(frames[i], records[i].frame);
   std::size_t fd = 0, ext = 0, rtr = 0;
@@ -260,23 +254,7 @@ TEST_F(InteropVcan, MonitorPrintsWhatCangenSends) {
 std::vector<LogRecord> read_log_file(const std::filesystem::path& path, const std::string& map) {
   LogReadOptions options;
   options.channels = ChannelMap::parse(map).value();
-  auto reader = LogReader::open(path.string(), options);
-  std::vector<LogRecord> records;
-  if (!reader) {
-    ADD_FAILURE() << reader.error().message;
-    return records;
-  }
-  LogRecord record;
-  for (;;) {
-    auto next = reader->next(record);
-    if (!next) {
-      ADD_FAILURE() << next.error().message;
-      break;
-    }
-    if (!*next) break;
-    records.push_back(record);
-  }
-  return records;
+  return records_of(LogReader::open(path.string(), options));
 }
 
 TEST_F(InteropVcan, MonitorWritesWhatItReceivesIntoAscAndBlfLogs) {

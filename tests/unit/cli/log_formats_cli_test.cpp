@@ -38,6 +38,11 @@ CliRun run(const std::string& args, const TempDir& dir) {
   return r;
 }
 
+// `anglegw run --replay IN --output OUT` with an empty calibration store in `dir`.
+CliRun replay(const std::string& in, const std::string& out, const TempDir& dir, const std::string& extra = "") {
+  return run("run --replay " + in + " --output " + out + " --calib " + (dir / "c.json").string() + " " + extra, dir);
+}
+
 bool tool_present(const std::string& check) { return shell(check + " > /dev/null 2>&1") == 0; }
 
 #define REQUIRE_TOOL(check, what)                                                                          \
@@ -64,13 +69,9 @@ TEST(LogFormatsCli, ReplayOfAnAscLogGivesWhatItsCandumpTwinGives) {
   const auto log = bench_log(dir);
   const auto asc = dir / "bench.asc";
   ASSERT_EQ(shell("log2asc -I " + log.string() + " -O " + asc.string() + " vcan0"), 0);
-  const CliRun from_log = run("run --replay " + log.string() + " --output " + (dir / "a.log").string() + " --calib " +
-                               (dir / "c.json").string() + " --log-level warn",
-                           dir);
+  const CliRun from_log = replay(log.string(), (dir / "a.log").string(), dir, "--log-level warn");
   ASSERT_EQ(from_log.code, 0) << from_log.err;
-  const CliRun from_asc = run("run --replay " + asc.string() + " --output " + (dir / "b.log").string() + " --calib " +
-                               (dir / "c.json").string() + " --log-level warn",
-                           dir);
+  const CliRun from_asc = replay(asc.string(), (dir / "b.log").string(), dir, "--log-level warn");
   ASSERT_EQ(from_asc.code, 0) << from_asc.err;
   const std::string expected = read_text(dir / "a.log");
   ASSERT_GT(count_lines_with(expected, " 0B0#"), 3000u) << "one ANGLE_OUT per SENSOR_RAW";
@@ -83,13 +84,9 @@ TEST(LogFormatsCli, ReplayOfABlfLogWrittenByPythonCanPublishesEveryAngle) {
   const auto log = bench_log(dir);
   const auto blf = dir / "bench.blf";
   ASSERT_EQ(shell(std::string(kPython) + " -m can.logconvert " + log.string() + " " + blf.string() + " > /dev/null 2>&1"), 0);
-  const CliRun from_log = run("run --replay " + log.string() + " --output " + (dir / "a.log").string() + " --calib " +
-                               (dir / "c.json").string() + " --log-level warn",
-                           dir);
+  const CliRun from_log = replay(log.string(), (dir / "a.log").string(), dir, "--log-level warn");
   ASSERT_EQ(from_log.code, 0) << from_log.err;
-  const CliRun from_blf = run("run --replay " + blf.string() + " --output " + (dir / "b.log").string() + " --calib " +
-                               (dir / "c.json").string() + " --log-level warn",
-                           dir);
+  const CliRun from_blf = replay(blf.string(), (dir / "b.log").string(), dir, "--log-level warn");
   ASSERT_EQ(from_blf.code, 0) << from_blf.err;
   const std::string a = read_text(dir / "a.log"), b = read_text(dir / "b.log");
   ASSERT_GT(count_lines_with(a, " 0B0#"), 3000u);
@@ -100,9 +97,7 @@ TEST(LogFormatsCli, APlainCandumpCaptureIsRefusedWithTheFlagThatRecordsALog) {
   TempDir dir;
   const auto path = dir / "capture.txt";
   write_text(path, "  vcan0  0A0   [8]  51 00 A3 27 54 00 C4 09\n  vcan0  0A0   [8]  24 01 A6 27 64 00 C4 09\n");
-  const CliRun r = run("run --replay " + path.string() + " --output " + (dir / "o.log").string() + " --calib " +
-                        (dir / "c.json").string(),
-                    dir);
+  const CliRun r = replay(path.string(), (dir / "o.log").string(), dir);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.err.find("capture.txt:1: this is candump's default format"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("candump -L"), std::string::npos) << r.err;
@@ -138,9 +133,7 @@ fs::path damaged(const TempDir& dir, const fs::path& log, std::size_t at, const 
 TEST(LogFormatsCli, ANulBlockInFrontOfALineIsAnErrorNamingTheLine) {
   TempDir dir;
   const auto bad = damaged(dir, bench_log(dir), 500, std::string(4096, '\0'));
-  const CliRun r = run("run --replay " + bad.string() + " --output " + (dir / "o.log").string() + " --calib " +
-                        (dir / "c.json").string(),
-                    dir);
+  const CliRun r = replay(bad.string(), (dir / "o.log").string(), dir);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.err.find("damaged.log:500:1: not a candump record"), std::string::npos) << r.err;
 }
@@ -166,12 +159,10 @@ TEST(LogFormatsCli, AGarbageLineIsAnErrorInEveryCommandThatReadsALog) {
 TEST(LogFormatsCli, SkipMalformedTurnsTheErrorIntoACountPrintedAtTheEnd) {
   TempDir dir;
   const auto bad = damaged(dir, bench_log(dir), 1200, "garbage line\n");
-  const CliRun replay = run("run --replay " + bad.string() + " --output " + (dir / "o.log").string() + " --calib " +
-                             (dir / "c.json").string() + " --skip-malformed",
-                         dir);
-  EXPECT_EQ(replay.code, 0) << replay.err;
-  EXPECT_NE(replay.err.find("1 malformed record skipped"), std::string::npos) << replay.err;
-  EXPECT_NE(replay.err.find("damaged.log:1200:1:"), std::string::npos) << replay.err;
+  const CliRun replayed = replay(bad.string(), (dir / "o.log").string(), dir, "--skip-malformed");
+  EXPECT_EQ(replayed.code, 0) << replayed.err;
+  EXPECT_NE(replayed.err.find("1 malformed record skipped"), std::string::npos) << replayed.err;
+  EXPECT_NE(replayed.err.find("damaged.log:1200:1:"), std::string::npos) << replayed.err;
   const CliRun decode = run("dbc decode --skip-malformed " + (source_dir() / "dbc/anglegw.dbc").string() + " " + bad.string() +
                              " > /dev/null",
                          dir);
@@ -200,9 +191,7 @@ TEST(LogFormatsCli, ALogWithoutLineBreaksHitsTheLineLimitNotMemory) {
     const std::string block(1 << 20, 'A');
     for (int i = 0; i < 96; ++i) out << block;  // 96 MiB, no newline
   }
-  const CliRun r = run("run --replay " + path.string() + " --output " + (dir / "o.log").string() + " --calib " +
-                        (dir / "c.json").string(),
-                    dir);
+  const CliRun r = replay(path.string(), (dir / "o.log").string(), dir);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.err.find("one-line.log:1:1: line longer than 16384 bytes"), std::string::npos) << r.err;
   EXPECT_LT(children_peak_rss_kib(), 48 * 1024) << "the line was read into memory";
@@ -219,9 +208,7 @@ TEST(LogFormatsCli, AscCommentsAndEventsAreSkippedAndCountedNeverSilently) {
              "   0.001000 1  0A0             Rx   d 8 51 00 A3 27 54 00 C4 09\n"
              "   0.002000 1  Statistic: D 0 R 0 XD 0 XR 0 E 0 O 0 B 0.00%\n"
              "End TriggerBlock\n");
-  const CliRun r = run("run --replay " + path.string() + " --output " + (dir / "o.log").string() + " --calib " +
-                        (dir / "c.json").string(),
-                    dir);
+  const CliRun r = replay(path.string(), (dir / "o.log").string(), dir);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("1 record, 3 comment and event lines skipped"), std::string::npos) << r.err;
 }

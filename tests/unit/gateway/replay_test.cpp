@@ -251,13 +251,19 @@ fs::path damaged_log(const Fixture& fixture, std::size_t& valid_raw, std::vector
   return damaged;
 }
 
-TEST(Replay, AMalformedLineStopsTheReplayNamingFileLineAndColumn) {
+// The damaged log and where its replay writes.
+struct DamagedReplay {
   Fixture fixture;
   std::size_t valid_raw = 0;
   std::vector<std::size_t> bad_lines;
-  const fs::path damaged = damaged_log(fixture, valid_raw, bad_lines);
-  const fs::path out = fixture.dir.path() / "out.log", stats = fixture.dir.path() / "stats.json",
-                 err = fixture.dir.path() / "err.txt";
+  fs::path damaged = damaged_log(fixture, valid_raw, bad_lines);
+  fs::path out = fixture.dir.path() / "out.log", stats = fixture.dir.path() / "stats.json",
+           err = fixture.dir.path() / "err.txt";
+};
+
+TEST(Replay, AMalformedLineStopsTheReplayNamingFileLineAndColumn) {
+  DamagedReplay d;
+  auto& [fixture, valid_raw, bad_lines, damaged, out, stats, err] = d;
   EXPECT_EQ(fixture.replay(damaged, out, "", stats, err), 1) << "bad data: exit code 1\n" << read_text(err);
   const std::string errors = read_text(err);
   EXPECT_NE(errors.find("damaged.log:" + std::to_string(bad_lines[0]) + ":1: not a candump record"), std::string::npos)
@@ -265,12 +271,8 @@ TEST(Replay, AMalformedLineStopsTheReplayNamingFileLineAndColumn) {
 }
 
 TEST(Replay, SkipMalformedSkipsCountsAndReportsThem) {
-  Fixture fixture;
-  std::size_t valid_raw = 0;
-  std::vector<std::size_t> bad_lines;
-  const fs::path damaged = damaged_log(fixture, valid_raw, bad_lines);
-  const fs::path out = fixture.dir.path() / "out.log", stats = fixture.dir.path() / "stats.json",
-                 err = fixture.dir.path() / "err.txt";
+  DamagedReplay d;
+  auto& [fixture, valid_raw, bad_lines, damaged, out, stats, err] = d;
   EXPECT_EQ(fixture.replay(damaged, out, "--stats 1 --skip-malformed", stats, err), 0) << read_text(err);
   const std::string errors = read_text(err);
   EXPECT_NE(errors.find("4 malformed records skipped"), std::string::npos) << errors;

@@ -26,12 +26,15 @@
 #include <vector>
 
 #include "anglegw/protocol/log_io.hpp"
+#include "mixed_log.hpp"
 #include "test_files.hpp"
 
 namespace anglegw::protocol {
 namespace {
 
 using nlohmann::json;
+using test::MixedLogOptions;
+using test::mixed_records;
 namespace fs = std::filesystem;
 
 constexpr const char* kPython = "/usr/bin/python3";  // Debian's, with python3-can (not a pyenv shim)
@@ -102,44 +105,6 @@ class InteropTest : public ::testing::Test {
   std::string old_tz_;
 };
 
-std::vector<LogRecord> mixed_records(std::uint64_t seed, std::size_t count, bool error_frames = true) {
-  std::printf("interop log: seed %llu, %zu records\n", static_cast<unsigned long long>(seed), count);
-  std::mt19937_64 rng(seed);
-  std::vector<LogRecord> records;
-  std::int64_t t = 1'700'000'000'000'000'000 + static_cast<std::int64_t>(rng() % 999'999) * 1000;
-  constexpr std::uint8_t kFdLengths[] = {0, 1, 5, 8, 12, 16, 20, 24, 32, 48, 64};
-  for (std::size_t i = 0; i < count; ++i) {
-    LogRecord r;
-    Frame& f = r.frame;
-    t += static_cast<std::int64_t>(1 + rng() % 3000) * 1000;  // whole microseconds, as candump has them
-    f.timestamp_ns = t;
-    const unsigned kind = static_cast<unsigned>(rng() % (error_frames ? 6 : 5));
-    f.extended = (rng() & 1) != 0;
-    f.id = static_cast<std::uint32_t>(rng() & (f.extended ? kMaxExtendedId : kMaxStandardId));
-    if (kind <= 1) {
-      f.length = static_cast<std::uint8_t>(rng() % 9);
-    } else if (kind == 2) {
-      f.flags = kFlagRtr;
-      f.length = static_cast<std::uint8_t>(rng() % 9);
-    } else if (kind <= 4) {
-      f.flags = kFlagFd;
-      if ((rng() & 1) != 0) f.flags |= kFlagBrs;
-      if ((rng() & 3) == 0) f.flags |= kFlagEsi;
-      f.length = kFdLengths[rng() % std::size(kFdLengths)];
-    } else {
-      f.flags = kFlagError;
-      f.extended = false;
-      f.id = static_cast<std::uint32_t>(rng() & 0x1FF) | 0x1;
-      f.length = 8;
-    }
-    if (!f.is_rtr())
-      for (std::size_t b = 0; b < f.length; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
-    r.set_interface_name((rng() & 3) == 0 ? "vcan1" : "vcan0");
-    r.direction = f.is_error() ? Direction::kUnknown : (rng() & 1) != 0 ? Direction::kTx : Direction::kRx;
-    records.push_back(r);
-  }
-  return records;
-}
 
 std::string hex(const Frame& f) {
   static constexpr char kHex[] = "0123456789abcdef";
@@ -314,7 +279,7 @@ TEST_F(InteropTest, WeReadPythonCansBlfAsItDoesInAnyTimeZone) {
 
 TEST_F(InteropTest, PythonLogconvertOfOurAscIsABlfWeReadTheSame) {
   REQUIRE_PYTHON_CAN();
-  const auto records = mixed_records(45, 3000, false);
+  const auto records = mixed_records(45, 3000, {.error_frames = false});
   write_log(dir_ / "ours.asc", records);
   std::string out;
   ASSERT_EQ(test::shell(std::string(kPython) + " -m can.logconvert " + (dir_ / "ours.asc").string() + " " +

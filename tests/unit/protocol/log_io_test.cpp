@@ -12,11 +12,14 @@
 #include <vector>
 
 #include "blf_builder.hpp"
+#include "mixed_log.hpp"
 
 namespace anglegw::protocol {
 namespace {
 
 using test::BlfBuilder;
+using test::MixedLogOptions;
+using test::mixed_records;
 
 struct ReadAll {
   std::vector<LogRecord> records;
@@ -70,47 +73,6 @@ std::string describe(const LogRecord& r) {
 }
 
 // A mixed log of every frame kind (independent of the simulator), fixed seed.
-std::vector<LogRecord> mixed_records(std::uint64_t seed, std::size_t count, bool whole_microseconds) {
-  std::printf("mixed log: seed %llu, %zu records\n", static_cast<unsigned long long>(seed), count);
-  std::mt19937_64 rng(seed);
-  std::vector<LogRecord> records;
-  std::int64_t t = 1'700'000'000'000'000'000 + static_cast<std::int64_t>(rng() % 999'999'999);
-  if (whole_microseconds) t -= t % 1000;
-  constexpr std::uint8_t kFdLengths[] = {0, 1, 5, 8, 12, 16, 20, 24, 32, 48, 64};
-  for (std::size_t i = 0; i < count; ++i) {
-    LogRecord r;
-    Frame& f = r.frame;
-    t += static_cast<std::int64_t>(rng() % 5'000'000);  // up to 5 ms apart
-    if (whole_microseconds) t -= t % 1000;
-    f.timestamp_ns = t;
-    const unsigned kind = static_cast<unsigned>(rng() % 6);
-    f.extended = (rng() & 1) != 0;
-    f.id = static_cast<std::uint32_t>(rng() & (f.extended ? kMaxExtendedId : kMaxStandardId));
-    if (kind == 0 || kind == 1) {  // classic data
-      f.length = static_cast<std::uint8_t>(rng() % 9);
-    } else if (kind == 2) {  // remote
-      f.flags = kFlagRtr;
-      f.length = static_cast<std::uint8_t>(rng() % 9);
-    } else if (kind == 3 || kind == 4) {  // FD
-      f.flags = kFlagFd;
-      if ((rng() & 1) != 0) f.flags |= kFlagBrs;
-      if ((rng() & 3) == 0) f.flags |= kFlagEsi;
-      f.length = kFdLengths[rng() % std::size(kFdLengths)];
-    } else {  // a kernel error frame: class bits and 8 data bytes
-      f.flags = kFlagError;
-      f.extended = false;
-      f.id = static_cast<std::uint32_t>(rng() & 0x1FF) | 0x1;
-      f.length = 8;
-    }
-    if (!f.is_rtr())
-      for (std::size_t b = 0; b < f.length; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
-    r.set_interface_name((rng() & 3) == 0 ? "vcan1" : "vcan0");
-    r.direction = (rng() & 1) != 0 ? Direction::kTx : Direction::kRx;
-    if (f.is_error()) r.direction = Direction::kUnknown;
-    records.push_back(r);
-  }
-  return records;
-}
 
 std::string write_all(const std::vector<LogRecord>& records, LogFormat format, const std::string& channel_map = "") {
   std::string bytes;
@@ -611,7 +573,7 @@ TEST(BlfReader, MalformedObjectsAreRecordsToSkipOrStopAt) {
 
 TEST(BlfWriter, HeaderHoldsSizesCountAndLocalStartNeverChannelZero) {
   in_time_zone("Europe/Berlin", [] {
-    auto records = mixed_records(7, 20000, false);
+    auto records = mixed_records(7, 20000, {.whole_microseconds = false});
     const std::string bytes = write_all(records, LogFormat::kBlf);
     ASSERT_GE(bytes.size(), 144u);
     auto u32 = [&](std::size_t at) {
@@ -653,7 +615,7 @@ TEST(BlfWriter, HeaderHoldsSizesCountAndLocalStartNeverChannelZero) {
 // ---- round trips -------------------------------------------------------------------------------
 
 TEST(LogRoundTrip, CandumpAscCandumpKeepsEveryFrameKindToTheMicrosecond) {
-  const auto records = mixed_records(20261218, 5000, true);
+  const auto records = mixed_records(20261218, 5000);
   const std::string candump = write_all(records, LogFormat::kCandump);
   const auto from_candump = read_all(candump, "mixed.log");
   ASSERT_TRUE(from_candump.error.empty()) << from_candump.error;
@@ -670,7 +632,7 @@ TEST(LogRoundTrip, CandumpAscCandumpKeepsEveryFrameKindToTheMicrosecond) {
 TEST(LogRoundTrip, CandumpBlfCandumpKeepsEveryFrameKindToTheNanosecond) {
   for (const char* zone : {"UTC", "Europe/Berlin"}) {
     in_time_zone(zone, [] {
-      const auto records = mixed_records(20261219, 20000, false);
+      const auto records = mixed_records(20261219, 20000, {.whole_microseconds = false});
       const std::string blf = write_all(records, LogFormat::kBlf, "1=vcan0,2=vcan1");
       LogReadOptions options;
       options.channels = ChannelMap::parse("1=vcan0,2=vcan1").value();
