@@ -23,7 +23,7 @@ namespace anglegw::protocol::detail {
 namespace {
 
 constexpr std::size_t kContainerData = 128 * 1024;
-constexpr int kCompressionLevel = Z_BEST_SPEED;  // speed over size: see docs/performance.md
+constexpr int kCompressionLevel = Z_BEST_SPEED;  // level 6 takes twice the time for 4 % less (docs/performance.md)
 constexpr std::size_t kMaxObjectBytes = kBlfObjectHeaderSize + kBlfCanFd64Head + kMaxFdLength;
 
 void store_systemtime(std::uint8_t* p, std::int64_t epoch_ns) {
