@@ -31,6 +31,7 @@ foreach(room ${ANGLEGW_TEST_ROOMS})
     target_link_libraries(unit_${room} PRIVATE ${ANGLEGW_ROOM_LIBRARY_${room}} anglegw_test_support
       nlohmann_json::nlohmann_json)
     anglegw_precompile(unit_${room} <gtest/gtest.h> <nlohmann/json.hpp>)
+    target_compile_definitions(unit_${room} PRIVATE ANGLEGW_SANITIZED_BUILD=$<BOOL:${ANGLEGW_SANITIZE}>)
     # Tests that run the CLI as a process need it built.
     add_dependencies(unit_${room} anglegw)
     gtest_discover_tests(unit_${room} DISCOVERY_MODE PRE_TEST

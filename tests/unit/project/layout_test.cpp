@@ -77,6 +77,9 @@ TEST(Layout, ArchitectureDocListsExactlyTheRooms) {
   EXPECT_EQ(listed, rooms) << "docs/architecture.md's table of rooms";
 }
 
+// Sanitizer builds record each module's source path for their reports, by design; the product is
+// built without them (release, ci), and only there is the check meaningful.
+#if !ANGLEGW_SANITIZED_BUILD
 TEST(Layout, TheBinaryRefersToNoSourcePath) {
   TempDir dir;
   // Debug information names the sources by design; what the program itself holds must not.
@@ -93,6 +96,7 @@ TEST(Layout, TheBinaryRefersToNoSourcePath) {
             0);
   EXPECT_NE(out.find("\"offset_x\""), std::string::npos) << out;
 }
+#endif
 
 }  // namespace
 }  // namespace anglegw::test
