@@ -24,6 +24,12 @@ set(ANGLEGW_ROOM_LIBRARY_eol anglegw_eol anglegw_sim)
 set(ANGLEGW_ROOM_LIBRARY_gateway anglegw_gateway anglegw_sim)
 set(ANGLEGW_ROOM_LIBRARY_cli anglegw_dbc)
 set(ANGLEGW_ROOM_LIBRARY_project anglegw_common)
+# Sanitizer builds are test builds, not the product (layout_test's binary check knows it).
+if(ANGLEGW_SANITIZE)
+  set(ANGLEGW_SANITIZED_BUILD 1)
+else()
+  set(ANGLEGW_SANITIZED_BUILD 0)
+endif()
 foreach(room ${ANGLEGW_TEST_ROOMS})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${room}/*.cpp)
   if(sources)
@@ -31,7 +37,7 @@ foreach(room ${ANGLEGW_TEST_ROOMS})
     target_link_libraries(unit_${room} PRIVATE ${ANGLEGW_ROOM_LIBRARY_${room}} anglegw_test_support
       nlohmann_json::nlohmann_json)
     anglegw_precompile(unit_${room} <gtest/gtest.h> <nlohmann/json.hpp>)
-    target_compile_definitions(unit_${room} PRIVATE ANGLEGW_SANITIZED_BUILD=$<BOOL:${ANGLEGW_SANITIZE}>)
+    target_compile_definitions(unit_${room} PRIVATE ANGLEGW_SANITIZED_BUILD=${ANGLEGW_SANITIZED_BUILD})
     # Tests that run the CLI as a process need it built.
     add_dependencies(unit_${room} anglegw)
     gtest_discover_tests(unit_${room} DISCOVERY_MODE PRE_TEST
