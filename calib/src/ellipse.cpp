@@ -1,4 +1,5 @@
 // Conic algebra and the batch ellipse fits (conic least squares, Halíř–Flusser).
+#include <anglegw/calib/design.hpp>
 #include <anglegw/calib/ellipse.hpp>
 
 #include <Eigen/Dense>
@@ -57,27 +58,43 @@ Conic params_to_conic(const SensorParams& p) noexcept {
   return q;
 }
 
-double coverage_deg(std::span<const XY> samples, const SensorParams& p) {
-  if (samples.empty()) return 0.0;
+namespace {
+
+template <typename Sample>
+AngleHistogram angles_on_impl(std::span<const Sample> samples, const SensorParams& p) {
+  AngleHistogram h;
   const double d = p.phase_shift_deg() * kRadPerDeg;
   const double ts = std::tan(d), ic = 1.0 / std::cos(d);
-  std::vector<double> a;
-  a.reserve(samples.size());
-  for (const XY& s : samples) {
+  for (const Sample& s : samples) {
     const double x1 = (s.x - p.offset_x) / p.amplitude_x, y1 = (s.y - p.offset_y) / p.amplitude_y;
-    a.push_back(std::atan2(y1, x1 * ic - y1 * ts) * kDegPerRad);
+    h.add(std::atan2(y1, x1 * ic - y1 * ts) * kDegPerRad);
   }
-  std::sort(a.begin(), a.end());
-  double gap = a.front() + 360.0 - a.back();
-  for (std::size_t i = 1; i < a.size(); ++i) gap = std::max(gap, a[i] - a[i - 1]);
-  return 360.0 - gap;
+  return h;
 }
 
-Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const EllipseFitOptions& options) {
+template <typename Sample>
+double geometric_noise_sigma_impl(std::span<const Sample> samples, const SensorParams& p, std::size_t fitted_parameters) {
+  if (samples.size() <= fitted_parameters) return 0.0;
+  // F = x1² + y1² − 2·sinΔφ·x1·y1 − cos²Δφ = 0 on the ellipse; distance ≈ F/|∇F|.
+  const double d = p.phase_shift_deg() * kRadPerDeg;
+  const double s = std::sin(d), c2 = std::cos(d) * std::cos(d);
+  double ss = 0.0;
+  for (const Sample& q : samples) {
+    const double x1 = (q.x - p.offset_x) / p.amplitude_x, y1 = (q.y - p.offset_y) / p.amplitude_y;
+    const double f = x1 * x1 + y1 * y1 - 2.0 * s * x1 * y1 - c2;
+    const double gx = 2.0 * (x1 - s * y1) / p.amplitude_x, gy = 2.0 * (y1 - s * x1) / p.amplitude_y;
+    const double g2 = gx * gx + gy * gy;
+    if (g2 > 0.0) ss += f * f / g2;
+  }
+  return std::sqrt(ss / static_cast<double>(samples.size() - fitted_parameters));
+}
+
+template <typename Sample>
+Result<EllipseFit, CalibError> fit_ellipse_impl(std::span<const Sample> samples, const EllipseFitOptions& options) {
   const std::size_t n = samples.size();
   if (n < 5) return unexpected(fail(CalibStatus::kTooFewPoints, "an ellipse fit needs at least 5 samples"));
   double mx = 0.0, my = 0.0;
-  for (const XY& s : samples) {
+  for (const Sample& s : samples) {
     if (!std::isfinite(s.x) || !std::isfinite(s.y))
       return unexpected(fail(CalibStatus::kInvalidInput, "a sample is NaN or infinite"));
     if (std::fabs(s.x) > 1e15 || std::fabs(s.y) > 1e15)
@@ -88,7 +105,7 @@ Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const El
   mx /= static_cast<double>(n);
   my /= static_cast<double>(n);
   double ss = 0.0;
-  for (const XY& s : samples) ss += (s.x - mx) * (s.x - mx) + (s.y - my) * (s.y - my);
+  for (const Sample& s : samples) ss += (s.x - mx) * (s.x - mx) + (s.y - my) * (s.y - my);
   const double scale = std::sqrt(ss / static_cast<double>(n));
   if (!(scale > 0.0) || !(scale > 1e-12 * std::max(std::fabs(mx), std::fabs(my))))
     return unexpected(fail(CalibStatus::kDegenerate, "samples are constant"));
@@ -100,7 +117,7 @@ Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const El
   if (options.method == EllipseMethod::kConicLeastSquares) {
     Eigen::Matrix<double, 5, 5> m = Eigen::Matrix<double, 5, 5>::Zero();
     Eigen::Matrix<double, 5, 1> rhs = Eigen::Matrix<double, 5, 1>::Zero();
-    for (const XY& s : samples) {
+    for (const Sample& s : samples) {
       const double u = (s.x - mx) * inv, v = (s.y - my) * inv;
       Eigen::Matrix<double, 5, 1> h;
       h << u * u, v * v, u * v, u, v;
@@ -118,7 +135,7 @@ Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const El
   } else {
     // Halíř–Flusser: a u² + b uv + c v² + d u + e v + f = 0 with 4ac − b² = 1.
     Eigen::Matrix3d s1 = Eigen::Matrix3d::Zero(), s2 = Eigen::Matrix3d::Zero(), s3 = Eigen::Matrix3d::Zero();
-    for (const XY& s : samples) {
+    for (const Sample& s : samples) {
       const double u = (s.x - mx) * inv, v = (s.y - my) * inv;
       const Eigen::Vector3d d1(u * u, u * v, v * v), d2(u, v, 1.0);
       s1 += d1 * d1.transpose();
@@ -159,17 +176,43 @@ Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const El
   p.amplitude_y *= scale;
   if (validate(p) != CalibStatus::kOk)
     return unexpected(fail(CalibStatus::kInvalidEllipse, "fitted ellipse is not a valid sensor"));
-  out.coverage_deg = coverage_deg(samples, p);
+  const AngleHistogram angles = angles_on_impl(samples, p);
+  out.coverage_deg = angles.coverage_deg();
+  out.distinct_angles = angles.distinct_angles();
   if (out.coverage_deg < options.min_coverage_deg) {
     char buf[120];
     std::snprintf(buf, sizeof buf, "samples cover %.1f° of the ellipse (need %.0f°)", out.coverage_deg,
                   options.min_coverage_deg);
     return unexpected(fail(CalibStatus::kInsufficientCoverage, buf));
   }
+  // A few clusters of samples (a table that rested at 3 or 4 angles) leave the conic undetermined:
+  // any fit through them is as good as another.
+  if (out.distinct_angles < options.min_distinct_angles) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "the samples lie at %zu distinct angles (1° apart) on the fitted ellipse; an ellipse needs at least "
+                  "%zu (5 parameters and one to check them)",
+                  out.distinct_angles, options.min_distinct_angles);
+    return unexpected(fail(CalibStatus::kTooFewPoints, buf));
+  }
+  out.noise_sigma = geometric_noise_sigma_impl(samples, p, 5);
+  const DesignBound unit = reference_free_design_bound(p, angles, 1.0);
+  const double a = std::sqrt(p.amplitude_x * p.amplitude_y);
+  out.design_factor = unit.determined ? unit.design_factor(1.0, a) : INFINITY;
+  out.crb_arc_rms_deg = unit.arc_rms_rad * out.noise_sigma * kDegPerRad;
+  out.crb_turn_rms_deg = unit.turn_rms_rad * out.noise_sigma * kDegPerRad;
+  if (options.max_design_factor > 0.0 && !(out.design_factor <= options.max_design_factor)) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf,
+                  "the samples (%zu distinct angles, %.0f° covered) do not determine the ellipse: its error would be "
+                  "%.3g× the noise of a single sample (ill-conditioned design)",
+                  out.distinct_angles, out.coverage_deg, out.design_factor);
+    return unexpected(fail(CalibStatus::kIllConditioned, buf));
+  }
   const double d = p.phase_shift_deg() * kRadPerDeg;
   const double ts = std::tan(d), ic = 1.0 / std::cos(d);
   double rr = 0.0;
-  for (const XY& s : samples) {
+  for (const Sample& s : samples) {
     const double x1 = (s.x - p.offset_x) / p.amplitude_x, y1 = (s.y - p.offset_y) / p.amplitude_y;
     const double x3 = x1 * ic - y1 * ts;
     const double e = std::sqrt(x3 * x3 + y1 * y1) - 1.0;
@@ -178,6 +221,24 @@ Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const El
   out.residual_rms = std::sqrt(rr / static_cast<double>(n));
   out.params = p;
   return out;
+}
+
+}  // namespace
+
+AngleHistogram angles_on(std::span<const XY> samples, const SensorParams& p) { return angles_on_impl(samples, p); }
+AngleHistogram angles_on(std::span<const EolSample> samples, const SensorParams& p) { return angles_on_impl(samples, p); }
+double coverage_deg(std::span<const XY> samples, const SensorParams& p) { return angles_on_impl(samples, p).coverage_deg(); }
+double geometric_noise_sigma(std::span<const XY> samples, const SensorParams& p, std::size_t fitted_parameters) {
+  return geometric_noise_sigma_impl(samples, p, fitted_parameters);
+}
+double geometric_noise_sigma(std::span<const EolSample> samples, const SensorParams& p, std::size_t fitted_parameters) {
+  return geometric_noise_sigma_impl(samples, p, fitted_parameters);
+}
+Result<EllipseFit, CalibError> fit_ellipse(std::span<const XY> samples, const EllipseFitOptions& options) {
+  return fit_ellipse_impl(samples, options);
+}
+Result<EllipseFit, CalibError> fit_ellipse(std::span<const EolSample> samples, const EllipseFitOptions& options) {
+  return fit_ellipse_impl(samples, options);
 }
 
 }  // namespace anglegw::calib

@@ -37,6 +37,16 @@ struct EolResult {
   double angle_error_rms_deg = 0.0;    // calibrated angle − reference at the samples, RMS
   double angle_error_peak_deg = 0.0;   // ... peak
   int iterations = 0;                  // LM iterations (0 for DFT)
+  // The design (the reference angles actually sampled): coverage, distinct angles (1° apart) and the
+  // Cramér–Rao bound of the calibration error for these angles and this noise (design.hpp), over
+  // the covered arc and over a turn; the design factor is the arc bound in units of one sample's
+  // angle noise σ/A (above 1: ill-conditioned, refused).
+  double coverage_deg = 0.0;
+  std::size_t distinct_angles = 0;
+  double crb_arc_rms_deg = 0.0;
+  double crb_turn_rms_deg = 0.0;
+  double design_factor = 0.0;
+  std::vector<int> dropped_harmonics;  // NLLSQ: orders estimated and dropped as not significant
   std::vector<std::string> warnings;   // e.g. "N=12 allows harmonics up to order 5 only"
 };
 
@@ -45,10 +55,19 @@ struct NllsqOptions {
   int max_iterations = 100;
   double tolerance = 1e-12;        // relative step / cost change to stop
   double min_coverage_deg = 180.0; // reference angles must span at least this (largest gap rule)
+  // A harmonic order is kept only while its coefficients are significant for the angles actually
+  // sampled: Wald statistic (from the fit's covariance) of x's or y's pair above this² (0 keeps
+  // all). The least significant order below is dropped and the model refitted, until none is.
+  // On a uniform full turn 4 is the DFT's 4-standard-error gate.
+  double harmonic_gate_sigma = 4.0;
+  // Refuse (kIllConditioned) when the bound over the covered arc exceeds this many single-sample
+  // angle noises σ/A (0: never).
+  double max_design_factor = 1.0;
 };
 
-// Levenberg–Marquardt fit of the model to arbitrary spaced samples (at least 6, and 2K+2 for K
-// harmonics). Errors: kTooFewPoints, kInsufficientCoverage, kInvalidInput, kDegenerate, kNotConverged.
+// Levenberg–Marquardt fit of the model to arbitrary spaced samples (at least 6; reference angles at
+// 2K+2 distinct angles 1° apart for K harmonics, 4 for the fundamental). Errors: kTooFewPoints,
+// kInsufficientCoverage, kInvalidInput, kDegenerate, kIllConditioned, kNotConverged.
 Result<EolResult, CalibError> fit_nllsq(std::span<const EolSample> samples, const NllsqOptions& options = {});
 
 struct DftOptions {
