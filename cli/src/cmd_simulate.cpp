@@ -60,6 +60,7 @@ struct SimulateOptions {
   double dwell_s = 0.0;
   double move_s = 0.0;
   double bench_speed_deg_s = 0.0;
+  std::string ref_departure_frame;
   double noise = 0.0;
   int adc_bits = 16;
   double offset_x = 0.0, offset_y = 0.0, amplitude_x = 0.0, amplitude_y = 0.0, phase_x = 0.0, phase_y = 0.0;
@@ -84,6 +85,7 @@ struct Flags {
   CLI::Option* dwell = nullptr;
   CLI::Option* move = nullptr;
   CLI::Option* bench_speed = nullptr;
+  CLI::Option* ref_departure_frame = nullptr;
   CLI::Option* noise = nullptr;
   CLI::Option* adc_bits = nullptr;
   CLI::Option* offset_x = nullptr;
@@ -138,6 +140,7 @@ SimulatorConfig build_config(const SimulateOptions& o, const Flags& f) {
   if (given(f.dwell)) c.bench.dwell_s = o.dwell_s;
   if (given(f.move)) c.bench.move_s = o.move_s;
   if (given(f.bench_speed)) c.bench.speed_deg_s = o.bench_speed_deg_s;
+  if (given(f.ref_departure_frame)) c.bench.ref_departure_frame = o.ref_departure_frame == "on";
   if (given(f.noise)) c.sensor_model.noise_sigma = o.noise;
   if (given(f.adc_bits)) c.sensor_model.adc_bits = o.adc_bits;
   if (given(f.offset_x)) c.sensor_model.params.offset_x = o.offset_x;
@@ -331,6 +334,11 @@ void register_simulate(CLI::App& app, int& exit_code) {
   f.dwell = cmd->add_option("--dwell", o.dwell_s, "stepping bench: rest at each position (s)");
   f.move = cmd->add_option("--move", o.move_s, "stepping bench: move time between positions (s)");
   f.bench_speed = cmd->add_option("--bench-speed", o.bench_speed_deg_s, "continuous bench: speed (deg/s)");
+  f.ref_departure_frame =
+      cmd->add_option("--ref-departure-frame", o.ref_departure_frame,
+                      "stepping bench: on (default) sends REF_ANGLE at once when the table starts moving; off sends "
+                      "only cyclically and on arrival, as many real encoders do")
+          ->check(CLI::IsMember({"on", "off"}));
   f.noise = cmd->add_option("--noise", o.noise, "white noise sigma (counts)");
   f.adc_bits = cmd->add_option("--adc-bits", o.adc_bits, "ADC resolution, 2..16 bits");
   f.offset_x = cmd->add_option("--offset-x", o.offset_x, "X offset (counts)");

@@ -510,10 +510,12 @@ struct Simulator::Impl {
         next_ref_cyclic_ns += ref_cycle_ns;
         if (next_ref_event_ns == t) next_ref_event_ns = next_bench_transition(t);
       } else {
-        // A change of REF_IN_POSITION between cyclic frames: sent at once, unless nothing changed.
-        const bool changed = !ref_sent_any || bench_in_position(t) != ref_last_in_position;
+        // A change of REF_IN_POSITION between cyclic frames: sent at once, unless nothing changed
+        // or it is a departure and the encoder sends none.
+        const bool in_position = bench_in_position(t);
+        const bool changed = !ref_sent_any || in_position != ref_last_in_position;
         next_ref_event_ns = next_bench_transition(t);
-        if (!changed) continue;
+        if (!changed || (!in_position && !config.bench.ref_departure_frame)) continue;
         make_reference(out, t);
       }
       ++summary.frames;

@@ -174,7 +174,7 @@ void read_motion(TomlReader& r, const toml::table& t, MotionConfig& m) {
 
 void read_bench(TomlReader& r, const toml::table& t, BenchConfig& b) {
   r.check_keys(t, "bench", {"mode", "positions", "dwell_s", "move_s", "settle_s", "speed_deg_s", "start_deg",
-                            "ref_cycle_s", "ref_latency_s", "ref_offset_deg"});
+                            "ref_cycle_s", "ref_latency_s", "ref_offset_deg", "ref_departure_frame"});
   r.read_enum(t, "mode", b.mode,
               {{"none", BenchMode::kNone}, {"stepping", BenchMode::kStepping}, {"continuous", BenchMode::kContinuous}});
   r.read(t, "positions", b.positions);
@@ -186,6 +186,7 @@ void read_bench(TomlReader& r, const toml::table& t, BenchConfig& b) {
   r.read(t, "ref_cycle_s", b.ref_cycle_s);
   r.read(t, "ref_latency_s", b.ref_latency_s);
   r.read(t, "ref_offset_deg", b.ref_offset_deg);
+  r.read(t, "ref_departure_frame", b.ref_departure_frame);
 }
 
 void read_faults(TomlReader& r, const toml::array& faults, std::vector<FaultSpec>& out) {

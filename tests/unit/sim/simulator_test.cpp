@@ -390,6 +390,46 @@ TEST(SimulatorTest, SteppingBenchRestsAtEquallySpacedPositions) {
   }
 }
 
+// A real reference encoder sends REF_ANGLE cyclically and once on reaching each position, but no
+// frame when the table starts moving (the case the EOL pairing must handle): [bench]
+// ref_departure_frame = false, or `simulate --ref-departure-frame off`.
+TEST(SimulatorTest, SteppingBenchWithoutDepartureFrame) {
+  auto parsed = parse_simulator_config("[bench]\nmode = \"stepping\"\nref_departure_frame = false\n", quiet_config());
+  ASSERT_TRUE(parsed) << parsed.error();
+  SimulatorConfig c = parsed.value();
+  c.rate_hz = 500.0;
+  c.bench.positions = 8;
+  c.bench.dwell_s = 0.105;
+  c.bench.move_s = 0.05;
+  c.duration_s = 8 * 0.155 + 0.1;
+  const auto refs = of_kind(run_all(c), SimFrameKind::kReference);
+  std::size_t arrivals = 0;
+  for (std::size_t i = 0; i < refs.size(); ++i) {
+    const SimFrame& r = refs[i];
+    if (r.time_ns % 10'000'000 == 0) continue;  // cyclic
+    EXPECT_TRUE(r.in_position) << "an extra frame off the 10 ms grid at " << r.time_ns << " ns is not an arrival";
+    ++arrivals;
+  }
+  EXPECT_EQ(arrivals, 4u);  // the arrivals off the grid (0.155, 0.465, 0.775, 1.085 s)
+  // The table leaves while the last frame still says in position: the next cyclic frame says it moves.
+  for (int k = 0; k < 7; ++k) {
+    const std::int64_t departure = 105'000'000 + k * 155'000'000;
+    auto it = std::find_if(refs.begin(), refs.end(), [&](const SimFrame& r) { return r.time_ns >= departure; });
+    ASSERT_NE(it, refs.end());
+    EXPECT_EQ(it->time_ns % 10'000'000, 0) << departure;
+  }
+  // The CLI flag: fewer REF_ANGLE frames than with the departure frame.
+  TempDir dir;
+  std::string on, off;
+  const std::string args = "simulate --bench stepping --positions 36 --dwell 0.105 --move 0.05 --duration 3 --json --output " +
+                           (dir.path() / "x.log").string();
+  ASSERT_EQ(test::run_cli(args, &on), 0);
+  ASSERT_EQ(test::run_cli(args + " --ref-departure-frame off", &off), 0);
+  const auto frames_of = [](const std::string& json) { return nlohmann::json::parse(json)["reference_frames"].get<int>(); };
+  EXPECT_LT(frames_of(off), frames_of(on));
+  EXPECT_EQ(test::run_cli(args + " --ref-departure-frame maybe 2> /dev/null"), 2);
+}
+
 TEST(SimulatorTest, ContinuousBenchNeverInPosition) {
   SimulatorConfig c = quiet_config();
   c.bench.mode = BenchMode::kContinuous;

@@ -90,6 +90,10 @@ struct BenchConfig {
   double speed_deg_s = 36.0;   // kContinuous
   double start_deg = 0.0;      // angle at t = 0
   double ref_cycle_s = 0.010;  // REF_ANGLE period (also sent at once whenever REF_IN_POSITION changes)
+  // Also a frame at once when the table starts moving (REF_IN_POSITION 1 -> 0). A real encoder
+  // often sends only cyclically and on arrival: false reproduces it (the next cyclic frame is the
+  // first to say the table moves).
+  bool ref_departure_frame = true;
   double ref_latency_s = 0.0;  // REF_ANGLE reports the angle this long before its timestamp
   double ref_offset_deg = 0.0; // REF_ANGLE = wrap360(θ + ref_offset_deg)
 };
