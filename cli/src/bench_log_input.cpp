@@ -2,6 +2,9 @@
 
 #include "bench_log_input.hpp"
 
+#include <cmath>
+#include <stdexcept>
+
 #include "anglegw/config/gateway_config.hpp"
 #include "command_registry.hpp"
 
@@ -53,6 +56,30 @@ eol::PairingOptions pairing_options(const PairingFlags& flags) {
   options.latency_ms = flags.latency_ms;
   options.max_gap_ms = flags.max_gap_ms;
   return options;
+}
+
+void add_adc_range_option(CLI::App& command, std::string& text) {
+  command.add_option("--adc-range", text,
+                     "the ADC's rails MIN,MAX in counts: samples at or near them are counted as saturated and not used "
+                     "(default: the X_RAW/Y_RAW signal ranges of the DBC)");
+}
+
+std::optional<calib::AdcRange> adc_range(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  const auto comma = text.find(',');
+  calib::AdcRange range;
+  try {
+    if (comma == std::string::npos) throw std::invalid_argument(text);
+    std::size_t used_min = 0, used_max = 0;
+    range.min = std::stod(text.substr(0, comma), &used_min);
+    range.max = std::stod(text.substr(comma + 1), &used_max);
+    if (used_min != comma || used_max != text.size() - comma - 1) throw std::invalid_argument(text);
+  } catch (const std::exception&) {
+    throw CliError(kExitUsage, "--adc-range: '" + text + "' is not MIN,MAX (counts)");
+  }
+  if (!std::isfinite(range.min) || !std::isfinite(range.max) || !(range.max > range.min))
+    throw CliError(kExitUsage, "--adc-range: MIN must be below MAX, both finite");
+  return range;
 }
 
 }  // namespace anglegw::cli

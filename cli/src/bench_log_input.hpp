@@ -6,8 +6,10 @@
 #include <CLI/CLI.hpp>
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
+#include "anglegw/calib/saturation.hpp"
 #include "anglegw/config/binding.hpp"
 #include "anglegw/eol/pairing.hpp"
 #include "anglegw/protocol/roles.hpp"
@@ -36,5 +38,9 @@ struct PairingFlags {
 };
 void add_pairing_options(CLI::App& command, PairingFlags& flags);
 [[nodiscard]] eol::PairingOptions pairing_options(const PairingFlags& flags);
+
+// --adc-range MIN,MAX: the ADC's rails (default: each channel's DBC signal range).
+void add_adc_range_option(CLI::App& command, std::string& text);
+[[nodiscard]] std::optional<calib::AdcRange> adc_range(const std::string& text);
 
 }  // namespace anglegw::cli

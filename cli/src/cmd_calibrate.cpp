@@ -22,7 +22,7 @@ namespace {
 
 struct CalibrateFlags {
   std::string method = "nllsq";
-  std::string log, iface, calib, temperature_bins;
+  std::string log, iface, calib, temperature_bins, adc_range;
   BindingFlags binding;
   PairingFlags pairing;
   LogFlags log_flags;
@@ -52,7 +52,8 @@ std::vector<double> parse_edges(const std::string& text) {
   return edges;
 }
 
-eol::EolLog capture(const std::string& iface, double duration_s, const protocol::ResolvedRoles& roles) {
+eol::EolLog capture(const std::string& iface, double duration_s, const protocol::ResolvedRoles& roles,
+                    const std::optional<calib::AdcRange>& rails) {
   protocol::TransportOptions options;
   options.interface = iface;
   options.receive_error_frames = false;
@@ -60,7 +61,7 @@ eol::EolLog capture(const std::string& iface, double duration_s, const protocol:
   options.receive_buffer_bytes = 1 << 20;
   auto transport = protocol::Transport::open(options);
   if (!transport) throw CliError(kExitIoError, iface + ": " + transport.error().message);
-  eol::EolCollector collector(roles);
+  eol::EolCollector collector(roles, rails);
   std::vector<protocol::Frame> frames(64);
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
   while (true) {
@@ -83,13 +84,14 @@ void calibrate_command(const CalibrateFlags& flags, int& exit_code) {
     throw CliError(kExitUsage, "--iface needs --duration S (seconds to capture)");
 
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
+  const std::optional<calib::AdcRange> rails = adc_range(flags.adc_range);
   eol::EolLog log;
   if (!flags.log.empty()) {
-    auto read = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags));
+    auto read = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags), rails);
     if (!read) throw cli_error(read.error(), "calibrate");
     log = std::move(read.value());
   } else {
-    log = capture(flags.iface, flags.duration_s, *sensor.roles);
+    log = capture(flags.iface, flags.duration_s, *sensor.roles, rails);
   }
 
   eol::CalibrateOptions options;
@@ -166,6 +168,7 @@ void register_calibrate(CLI::App& app, int& exit_code) {
                   "calibration store to write or merge into (the gateway's --calib; sensor 2 uses <stem>.sensor2<ext>)");
   cmd->add_flag("--json", flags->json, "print the result as one JSON object on one line");
   add_pairing_options(*cmd, flags->pairing);
+  add_adc_range_option(*cmd, flags->adc_range);
   cmd->add_option("--temperature-bins", flags->temperature_bins,
                   "bin edges in °C, comma separated (e.g. 0,60), or auto (default: clustering of plateaus)");
   cmd->add_flag("--no-temperature-split", flags->no_temperature_split, "one set from all samples");

@@ -16,7 +16,7 @@ namespace anglegw::cli {
 namespace {
 
 struct ReportFlags {
-  std::string log, calib, output, svg_dir;
+  std::string log, calib, output, svg_dir, adc_range;
   BindingFlags binding;
   LogFlags log_flags;
   int sensor = 1;
@@ -38,7 +38,7 @@ void write_file(const std::filesystem::path& path, const std::string& text) {
 
 void report_command(const ReportFlags& flags, int& exit_code) {
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
-  auto log = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags));
+  auto log = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags), adc_range(flags.adc_range));
   if (!log) throw cli_error(log.error(), "report");
   for (const auto& e : log->first_errors) std::fprintf(stderr, "anglegw: report: %s\n", e.c_str());
   if (log->malformed_lines > 0 || log->skipped_lines > 0)
@@ -87,6 +87,7 @@ void register_report(CLI::App& app, int& exit_code) {
   cmd->add_option("--output", flags->output, "HTML file to write")->required();
   cmd->add_option("--svg", flags->svg_dir, "also write each plot as its own SVG file into this directory");
   add_pairing_options(*cmd, flags->pairing);
+  add_adc_range_option(*cmd, flags->adc_range);
   cmd->callback([flags, &exit_code]() { report_command(*flags, exit_code); });
 }
 

@@ -48,7 +48,11 @@ nlohmann::json set_json(const CalibrationSetResult& set) {
   j["residual_rms_deg"] = optional_number(set.residual_rms_deg);
   j["residual_peak_deg"] = optional_number(set.residual_peak_deg);
   j["crb_rms_deg"] = set.crb_rms_deg;
+  j["crb_turn_rms_deg"] = set.crb_turn_rms_deg;
   j["noise_sigma"] = set.noise_sigma;
+  j["noise_source"] = set.noise_source;
+  j["coverage_deg"] = set.coverage_deg;
+  j["distinct_angles"] = set.distinct_angles;
   j["rejected_radius"] = set.rejected_radius;
   if (set.positions > 0) j["positions"] = set.positions;
   j["warnings"] = set.warnings;
@@ -79,6 +83,7 @@ std::string calibrate_json(const CalibrateResult& result) {
   j["rejected_reference_e2e"] = result.rejected_reference_e2e;
   j["rejected_status"] = result.rejected_status;
   j["rejected_radius"] = result.rejected_radius;
+  j["rejected_saturated"] = result.rejected_saturated;
   j["excluded_temperature"] = result.excluded_temperature;
   std::size_t samples = 0;
   for (const auto& s : result.sets) samples += s.samples;
@@ -100,9 +105,9 @@ std::string calibrate_table(const CalibrateResult& result) {
               result.has_reference ? (std::string(to_string(result.bench)) + " bench").c_str() : "no reference",
               result.sets.size(), result.sets.size() == 1 ? "" : "s");
   out += line("  samples: %zu in the log, %zu paired, %zu unpaired, %zu rejected (E2E %zu, reference E2E %zu, "
-              "status %zu, radius %zu), %zu between temperature plateaus\n",
+              "status %zu, saturated %zu, radius %zu), %zu between temperature plateaus\n",
               result.log_samples, result.paired, result.unpaired, result.rejected(), result.rejected_e2e,
-              result.rejected_reference_e2e, result.rejected_status, result.rejected_radius,
+              result.rejected_reference_e2e, result.rejected_status, result.rejected_saturated, result.rejected_radius,
               result.excluded_temperature);
   // Widths in bytes: "°", "Δ" and "φ" take two bytes each but one column.
   out += line("  %9s %7s %9s %9s %9s %9s %11s %9s %10s %10s %10s\n", "T[°C]", "N", "Ox", "Oy", "Ax", "Ay", "Δφ[°]",
@@ -121,8 +126,12 @@ std::string calibrate_table(const CalibrateResult& result) {
                   h.phase_x_deg, h.amplitude_y, h.phase_y_deg);
     }
   }
+  for (const auto& s : result.sets)
+    out += line("  %8.2f°C: noise σ %.3f counts (%s); %.0f° covered, %zu distinct angles; CRB over a turn %.5f°\n",
+                s.temperature_c, s.noise_sigma, s.noise_source.c_str(), s.coverage_deg, s.distinct_angles,
+                s.crb_turn_rms_deg);
   out += "  Ox, Oy, Ax, Ay in counts; Δφ = φy − φx; rms/peak: calibrated angle − reference (includes the noise"
-         " of each sample); CRB: bound on the calibration error, not comparable with rms\n";
+         " of each sample); CRB: bound on the calibration error over the covered arc, not comparable with rms\n";
   for (const auto& w : result.warnings) out += "  warning: " + w + "\n";
   for (const auto& s : result.sets)
     for (const auto& w : s.warnings) out += line("  warning (%.1f °C): ", s.temperature_c) + w + "\n";

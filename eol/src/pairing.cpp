@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "anglegw/protocol/signal_range.hpp"
 
 namespace anglegw::eol {
 
@@ -19,9 +20,20 @@ bool has_e2e(const protocol::BoundMessage* message) {
   return message != nullptr && (message->checksum_signal >= 0 || message->counter_signal >= 0);
 }
 
+// The rails: the configured ADC range, else each channel's signal range (int16 when unknown).
+calib::RailDetector rails_of(const protocol::ResolvedRoles& roles, const std::optional<calib::AdcRange>& adc_range) {
+  if (adc_range) return calib::RailDetector(*adc_range);
+  const auto range = [&](Role role) {
+    const auto r = protocol::readable_range(roles, role);
+    return r ? calib::AdcRange{r->min, r->max} : calib::AdcRange{};
+  };
+  return calib::RailDetector(range(Role::kRawX), range(Role::kRawY));
+}
+
 }  // namespace
 
-EolCollector::EolCollector(const protocol::ResolvedRoles& roles) : roles_(&roles) {
+EolCollector::EolCollector(const protocol::ResolvedRoles& roles, std::optional<calib::AdcRange> adc_range)
+    : roles_(&roles), rails_(rails_of(roles, adc_range)) {
   if (const auto* m = roles.message(MessageSlot::kSensorRaw); has_e2e(m)) {
     sensor_e2e_ = protocol::E2eChecker(m->e2e);
     check_sensor_ = true;
@@ -30,6 +42,8 @@ EolCollector::EolCollector(const protocol::ResolvedRoles& roles) : roles_(&roles
     reference_e2e_ = protocol::E2eChecker(m->e2e);
     check_reference_ = true;
   }
+  if (const auto* m = roles.message(MessageSlot::kReference); m != nullptr && m->message != nullptr)
+    log_.reference_cycle_ms = static_cast<double>(m->message->cycle_time_ms.value_or(0));
   if (const auto* m = roles.message(MessageSlot::kCalibParams); has_e2e(m)) {
     params_e2e_ = protocol::E2eChecker(m->e2e);
     check_params_ = true;
@@ -54,7 +68,10 @@ void EolCollector::add(const protocol::Frame& frame) {
       return;
     }
     if (const auto t = roles_->read(Role::kTemperature, payload); t && std::isfinite(*t)) last_temperature_c_ = *t;
-    log_.samples.push_back({frame.timestamp_ns, *x, *y, last_temperature_c_});
+    const bool saturated = rails_.at_rail(*x, *y);
+    log_.saturated += saturated ? 1 : 0;
+    log_.samples.push_back({frame.timestamp_ns, static_cast<float>(*x), static_cast<float>(*y),
+                            static_cast<float>(last_temperature_c_), saturated});
     return;
   }
   if (same_key(roles_->message(MessageSlot::kReference), frame)) {
@@ -96,10 +113,10 @@ void EolCollector::add(const protocol::Frame& frame) {
 }
 
 Result<EolLog, Error> read_eol_log(const std::string& path, const protocol::ResolvedRoles& roles,
-                                   const protocol::LogReadOptions& options) {
+                                   const protocol::LogReadOptions& options, std::optional<calib::AdcRange> adc_range) {
   auto reader = protocol::LogReader::open(path, options);
   if (!reader) return unexpected(reader.error());
-  EolCollector collector(roles);
+  EolCollector collector(roles, adc_range);
   protocol::LogRecord record;
   while (true) {
     auto more = reader->next(record);
@@ -123,9 +140,10 @@ const char* to_string(BenchKind kind) noexcept {
   return "auto";
 }
 
-PairingResult pair_samples(std::span<const RawSample> samples, std::span<const ReferenceSample> references,
-                           const PairingOptions& options) {
-  PairingResult result;
+PairingSummary pair_each(std::span<const RawSample> samples, std::span<const ReferenceSample> references,
+                         const PairingOptions& options,
+                         const std::function<void(std::size_t, double, std::int32_t)>& paired) {
+  PairingSummary result;
   std::vector<ReferenceSample> refs(references.begin(), references.end());
   std::stable_sort(refs.begin(), refs.end(),
                    [](const ReferenceSample& a, const ReferenceSample& b) { return a.timestamp_ns < b.timestamp_ns; });
@@ -137,48 +155,56 @@ PairingResult pair_samples(std::span<const RawSample> samples, std::span<const R
   const auto window_ns = static_cast<std::int64_t>(std::llround(options.window_ms * 1e6));
   const auto latency_ns = static_cast<std::int64_t>(std::llround(options.latency_ms * 1e6));
   const auto gap_ns = static_cast<std::int64_t>(std::llround(options.max_gap_ms * 1e6));
+  const auto same_angle = [](double a, double b) { return std::fabs(std::remainder(a - b, 360.0)) < 1e-4; };
+  // A frame off the encoder's cycle: none one cycle (±2 %) before or after it.
+  const auto cycle_ns = static_cast<std::int64_t>(std::llround(options.cycle_ms * 1e6));
+  const auto frame_near = [&](std::int64_t t) {
+    const std::int64_t tolerance = cycle_ns / 50;
+    const auto it = std::lower_bound(refs.begin(), refs.end(), t - tolerance,
+                                     [](const ReferenceSample& r, std::int64_t v) { return r.timestamp_ns < v; });
+    return it != refs.end() && it->timestamp_ns <= t + tolerance;
+  };
+  const auto departure_frame = [&](std::size_t k) {
+    return cycle_ns > 0 && !refs[k].in_position && !frame_near(refs[k].timestamp_ns - cycle_ns) &&
+           !frame_near(refs[k].timestamp_ns + cycle_ns);
+  };
 
   // Position runs (stepping) and the unwrapped angle (continuous), per reference frame.
-  std::vector<int> run(refs.size(), -1);
+  std::vector<std::int32_t> run(refs.size(), -1);
   std::vector<double> unwrapped(refs.size(), 0.0);
-  int runs = 0;
+  std::int32_t runs = 0;
   for (std::size_t i = 0; i < refs.size(); ++i) {
     if (refs[i].in_position) {
-      const bool same = i > 0 && refs[i - 1].in_position && std::fabs(refs[i - 1].angle_deg - refs[i].angle_deg) < 1e-4;
+      const bool same = i > 0 && refs[i - 1].in_position && same_angle(refs[i - 1].angle_deg, refs[i].angle_deg);
       run[i] = same ? run[i - 1] : runs++;
     }
-    if (i == 0) {
-      unwrapped[i] = refs[i].angle_deg;
-    } else {
-      double d = std::fmod(refs[i].angle_deg - refs[i - 1].angle_deg, 360.0);
-      if (d > 180.0) d -= 360.0;
-      if (d <= -180.0) d += 360.0;
-      unwrapped[i] = unwrapped[i - 1] + d;
-    }
+    unwrapped[i] = i == 0 ? refs[i].angle_deg
+                          : unwrapped[i - 1] + std::remainder(refs[i].angle_deg - refs[i - 1].angle_deg, 360.0);
   }
   result.positions = static_cast<std::size_t>(runs);
 
-  std::vector<RawSample> sorted(samples.begin(), samples.end());
-  std::stable_sort(sorted.begin(), sorted.end(),
-                   [](const RawSample& a, const RawSample& b) { return a.timestamp_ns < b.timestamp_ns; });
-  result.paired.reserve(sorted.size());
   std::size_t next = 0;  // first reference strictly after the current time
-  for (std::size_t index = 0; index < sorted.size(); ++index) {
-    const RawSample& s = sorted[index];
-    PairedSample p{s.timestamp_ns, s.x, s.y, s.temperature_c, 0.0, -1, index};
+  for (std::size_t index = 0; index < samples.size(); ++index) {
+    const std::int64_t t = samples[index].timestamp_ns;
     bool ok = false;
+    double reference = 0.0;
+    std::int32_t position = -1;
     if (result.bench == BenchKind::kStepping) {
-      while (next < refs.size() && refs[next].timestamp_ns <= s.timestamp_ns) ++next;
-      if (next > 0) {
-        const ReferenceSample& r = refs[next - 1];
-        if (r.in_position && s.timestamp_ns - r.timestamp_ns <= window_ns) {
-          p.reference_deg = r.angle_deg;
-          p.position = run[next - 1];
+      // Resting for sure only between two in-position frames of the same position, or before the
+      // frame that says the table left.
+      while (next < refs.size() && refs[next].timestamp_ns <= t) ++next;
+      if (next > 0 && next < refs.size()) {
+        const ReferenceSample& r0 = refs[next - 1];
+        const ReferenceSample& r1 = refs[next];
+        const bool still = r1.in_position ? run[next - 1] == run[next] : departure_frame(next);
+        if (r0.in_position && still && t - r0.timestamp_ns <= window_ns && r1.timestamp_ns - t <= window_ns) {
+          reference = r0.angle_deg;
+          position = run[next - 1];
           ok = true;
         }
       }
     } else {
-      const std::int64_t target = s.timestamp_ns + latency_ns;
+      const std::int64_t target = t + latency_ns;
       while (next < refs.size() && refs[next].timestamp_ns <= target) ++next;
       if (next > 0 && next < refs.size()) {
         const ReferenceSample& r0 = refs[next - 1];
@@ -186,17 +212,38 @@ PairingResult pair_samples(std::span<const RawSample> samples, std::span<const R
         const std::int64_t span = r1.timestamp_ns - r0.timestamp_ns;
         if (span > 0 && span <= gap_ns && !r0.in_position && !r1.in_position) {
           const double w = static_cast<double>(target - r0.timestamp_ns) / static_cast<double>(span);
-          p.reference_deg = unwrapped[next - 1] + w * (unwrapped[next] - unwrapped[next - 1]);
+          reference = unwrapped[next - 1] + w * (unwrapped[next] - unwrapped[next - 1]);
           ok = true;
         }
       } else if (next > 0 && refs[next - 1].timestamp_ns == target && !refs[next - 1].in_position) {
-        p.reference_deg = unwrapped[next - 1];
+        reference = unwrapped[next - 1];
         ok = true;
       }
     }
-    if (ok) result.paired.push_back(p);
-    else ++result.unpaired;
+    if (ok) {
+      ++result.paired;
+      paired(index, reference, position);
+    } else {
+      ++result.unpaired;
+    }
   }
+  return result;
+}
+
+PairingResult pair_samples(std::span<const RawSample> samples, std::span<const ReferenceSample> references,
+                           const PairingOptions& options) {
+  std::vector<RawSample> sorted(samples.begin(), samples.end());
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const RawSample& a, const RawSample& b) { return a.timestamp_ns < b.timestamp_ns; });
+  PairingResult result;
+  const PairingSummary summary =
+      pair_each(sorted, references, options, [&](std::size_t index, double reference, std::int32_t position) {
+        const RawSample& s = sorted[index];
+        result.paired.push_back({s.timestamp_ns, s.x, s.y, s.temperature_c, reference, position, index});
+      });
+  result.bench = summary.bench;
+  result.unpaired = summary.unpaired;
+  result.positions = summary.positions;
   return result;
 }
 

@@ -7,6 +7,7 @@
 #include "anglegw/calib/apply.hpp"
 #include "anglegw/calib/ellipse.hpp"
 #include "anglegw/eol/svg_plot.hpp"
+#include "bench_samples.hpp"
 
 namespace anglegw::eol {
 
@@ -15,29 +16,22 @@ namespace {
 using calib::kDegPerRad;
 using calib::kRadPerDeg;
 
-double circular_mean_deg(const std::vector<double>& values) {
-  double s = 0.0, c = 0.0;
-  for (double v : values) {
-    if (std::isnan(v)) continue;
-    s += std::sin(v * kRadPerDeg);
-    c += std::cos(v * kRadPerDeg);
-  }
-  return std::atan2(s, c) * kDegPerRad;
-}
-
-void rms_peak(const std::vector<double>& e, std::optional<double>& rms, std::optional<double>& peak) {
-  double ss = 0.0, pk = 0.0;
+// RMS and peak of the errors, accumulated.
+struct Stats {
+  double ss = 0.0, peak = 0.0;
   std::size_t n = 0;
-  for (double v : e) {
-    if (std::isnan(v)) continue;
+  void add(double v) {
+    if (std::isnan(v)) return;
     ss += v * v;
-    pk = std::max(pk, std::fabs(v));
+    peak = std::max(peak, std::fabs(v));
     ++n;
   }
-  if (n == 0) return;
-  rms = std::sqrt(ss / static_cast<double>(n));
-  peak = pk;
-}
+  void into(std::optional<double>& rms, std::optional<double>& pk) const {
+    if (n == 0) return;
+    rms = std::sqrt(ss / static_cast<double>(n));
+    pk = peak;
+  }
+};
 
 svg::Plot base_plot(std::string title, std::string x_label, std::string y_label) {
   svg::Plot p;
@@ -61,15 +55,21 @@ svg::Series series(std::string label, std::vector<double> x, std::vector<double>
 
 std::vector<double> error_spectrum(const std::vector<double>& angle_deg, const std::vector<double>& error,
                                    int max_order) {
-  std::vector<double> sum(360, 0.0), count(360, 0.0);
-  for (std::size_t i = 0; i < angle_deg.size() && i < error.size(); ++i) {
-    if (std::isnan(error[i]) || std::isnan(angle_deg[i])) continue;
-    double a = std::fmod(angle_deg[i], 360.0);
-    if (a < 0.0) a += 360.0;
-    const auto b = std::min<std::size_t>(359, static_cast<std::size_t>(a));
-    sum[b] += error[i];
-    count[b] += 1.0;
-  }
+  detail::SpectrumBins bins;
+  for (std::size_t i = 0; i < angle_deg.size() && i < error.size(); ++i) bins.add(angle_deg[i], error[i]);
+  return bins.amplitudes(max_order);
+}
+
+void detail::SpectrumBins::add(double angle_deg, double error) {
+  if (std::isnan(error) || std::isnan(angle_deg)) return;
+  double a = std::fmod(angle_deg, 360.0);
+  if (a < 0.0) a += 360.0;
+  const auto b = std::min<std::size_t>(359, static_cast<std::size_t>(a));
+  sum[b] += error;
+  count[b] += 1.0;
+}
+
+std::vector<double> detail::SpectrumBins::amplitudes(int max_order) const {
   std::vector<double> amplitude(static_cast<std::size_t>(std::max(0, max_order)), 0.0);
   double bins = 0.0;
   for (double c : count) bins += c > 0.0 ? 1.0 : 0.0;
@@ -106,39 +106,39 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
   if (!fitted) report.warnings.push_back("no calibration could be fitted on this log: " + fitted.error());
   else tables.fitted = fitted.value();
 
-  calib::CalibrationSet after;
+  calib::CalibrationSet after_set;
   if (input.store && !input.store->eol.empty()) {
-    after = input.store->to_set();
+    after_set = input.store->to_set();
     tables.after_source = "calibration store " + input.store_name + " (EOL table; online delta and zero offset not applied)";
   } else if (fitted) {
-    for (const auto& s : fitted->sets) after.points.push_back({s.temperature_c, s.params});
+    for (const auto& s : fitted->sets) after_set.points.push_back({s.temperature_c, s.params});
     tables.after_source = std::string("fitted on this log (") + to_string(fitted->method) + ")";
   } else {
     return unexpected(fitted.error());
   }
-  after.online.valid = false;
-  after.zero_offset_deg = 0.0;
-  after.radius_band = {0.0, 1e9};
-  tables.after = after;
+  after_set.online.valid = false;
+  after_set.zero_offset_deg = 0.0;
+  after_set.radius_band = {0.0, 1e9};
+  tables.after = after_set;
   calib::CorrectorOptions co;
   co.arctan = calib::ArctanMethod::kStd;
-  auto corrector = calib::Corrector::create(after, co);
+  auto corrector = calib::Corrector::create(after_set, co);
   if (!corrector) return unexpected("the calibration cannot be applied: " + corrector.error().message);
 
-  std::vector<RawSample> sorted = log.samples;
-  std::stable_sort(sorted.begin(), sorted.end(),
-                   [](const RawSample& a, const RawSample& b) { return a.timestamp_ns < b.timestamp_ns; });
-  const std::size_t n = sorted.size();
-  std::vector<double> truth(n, NAN);
-  bool truth_is_reference = false;
+  // One pass over the samples in time order: the truth of each (the reference, else the ellipse
+  // fitted to the log), errors before and after, their statistics and spectrum; the plots keep every
+  // k-th sample only (at most kPlotPoints), so memory does not grow with the log.
+  const detail::TimeOrdered ordered(log);
+  const std::span<const RawSample> samples = ordered.samples();
+  const std::size_t n = samples.size();
+  const detail::Pairing pairing = detail::pair(samples, log, options.pairing);
+  const bool truth_is_reference = has_reference && pairing.summary.paired > 0;
   if (has_reference) {
-    const PairingResult pairing = pair_samples(sorted, log.references, options.pairing);
-    for (const PairedSample& p : pairing.paired) truth[p.sample_index] = p.reference_deg;
-    truth_is_reference = !pairing.paired.empty();
-    tables.paired = pairing.paired.size();
-    tables.unpaired = pairing.unpaired;
-    tables.bench = to_string(pairing.bench);
+    tables.paired = pairing.summary.paired;
+    tables.unpaired = pairing.summary.unpaired;
+    tables.bench = to_string(pairing.summary.bench);
   }
+  std::optional<calib::Corrector> ellipse_truth;
   if (!truth_is_reference) {
     // The ellipses fitted on this log, one per temperature plateau (interpolated between them).
     calib::CalibrationSet set;
@@ -148,48 +148,92 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
     if (fitted && fitted->method == CalibMethod::kEllipse) {
       for (const auto& s : fitted->sets) set.points.push_back({s.temperature_c, s.params});
     } else {
-      std::vector<calib::XY> xy(n);
-      for (std::size_t i = 0; i < n; ++i) xy[i] = {sorted[i].x, sorted[i].y};
+      std::vector<calib::XY> xy;
+      const std::size_t stride = std::max<std::size_t>(1, n / 200000);
+      for (std::size_t i = 0; i < n; i += stride)
+        if (!samples[i].saturated) xy.push_back({samples[i].x, samples[i].y});
       auto ellipse = calib::fit_ellipse(xy);
-      if (ellipse) set.points.push_back({sorted[0].temperature_c, ellipse->params});
+      if (ellipse) set.points.push_back({samples[0].temperature_c, ellipse->params});
       else why = ellipse.error().message;
     }
     auto c = set.points.empty() ? Result<calib::Corrector, calib::CalibError>(unexpected(calib::CalibError{}))
                                 : calib::Corrector::create(set, co);
-    if (c) {
-      for (std::size_t i = 0; i < n; ++i)
-        truth[i] = c->apply(sorted[i].x, sorted[i].y, sorted[i].temperature_c).angle_deg;
-    } else {
-      report.warnings.push_back("no reference and no ellipse could be fitted: no angle error plots (" + why + ")");
-    }
+    if (c) ellipse_truth.emplace(std::move(c.value()));
+    else report.warnings.push_back("no reference and no ellipse could be fitted: no angle error plots (" + why + ")");
   }
-
-  std::vector<double> raw_x(n), raw_y(n), cal_x(n), cal_y(n), angle(n, NAN), e_before(n, NAN), e_after(n, NAN);
-  for (std::size_t i = 0; i < n; ++i) {
-    const RawSample& s = sorted[i];
-    raw_x[i] = s.x;
-    raw_y[i] = s.y;
-    const calib::AngleSample a = corrector->apply(s.x, s.y, s.temperature_c);
-    cal_x[i] = a.radius * std::cos(a.angle_rad);
-    cal_y[i] = a.radius * std::sin(a.angle_rad);
-    if (std::isnan(truth[i])) continue;
-    double t = std::fmod(truth[i], 360.0);
-    angle[i] = t < 0.0 ? t + 360.0 : t;
-    e_before[i] = calib::wrap_deg(std::atan2(s.y, s.x) * kDegPerRad - truth[i]);
-    e_after[i] = calib::wrap_deg(a.angle_deg - truth[i]);
-  }
-  if (!truth_is_reference) {  // the zero is arbitrary without a reference: remove the constant
-    const double mb = circular_mean_deg(e_before), ma = circular_mean_deg(e_after);
+  const auto truth_of = [&](std::size_t i) -> double {
+    if (truth_is_reference) return pairing.reference_deg[i];
+    if (!ellipse_truth) return NAN;
+    return ellipse_truth->apply(samples[i].x, samples[i].y, samples[i].temperature_c).angle_deg;
+  };
+  // Without a reference the zero is arbitrary: the constant (circular mean) is removed, which takes a
+  // first pass.
+  double mean_before = 0.0, mean_after = 0.0;
+  const auto errors_of = [&](std::size_t i, double truth, double& before, double& after, calib::AngleSample& a) {
+    a = corrector->apply(samples[i].x, samples[i].y, samples[i].temperature_c);
+    before = calib::wrap_deg(std::atan2(samples[i].y, samples[i].x) * kDegPerRad - truth - mean_before);
+    after = calib::wrap_deg(a.angle_deg - truth - mean_after);
+  };
+  if (!truth_is_reference) {
+    double sb = 0.0, cb = 0.0, sa = 0.0, ca = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
-      if (std::isnan(e_before[i])) continue;
-      e_before[i] = calib::wrap_deg(e_before[i] - mb);
-      e_after[i] = calib::wrap_deg(e_after[i] - ma);
+      const double truth = samples[i].saturated ? NAN : truth_of(i);
+      if (std::isnan(truth)) continue;
+      double before = 0.0, after = 0.0;
+      calib::AngleSample a;
+      errors_of(i, truth, before, after, a);
+      sb += std::sin(before * kRadPerDeg);
+      cb += std::cos(before * kRadPerDeg);
+      sa += std::sin(after * kRadPerDeg);
+      ca += std::cos(after * kRadPerDeg);
+    }
+    mean_before = std::atan2(sb, cb) * kDegPerRad;
+    mean_after = std::atan2(sa, ca) * kDegPerRad;
+  }
+  constexpr std::size_t kPlotPoints = 20000;
+  const std::size_t stride = std::max<std::size_t>(1, (n + kPlotPoints - 1) / kPlotPoints);
+  std::vector<double> raw_x, raw_y, rail_x, rail_y, cal_x, cal_y, angle, e_before, e_after;
+  detail::SpectrumBins spectrum_before, spectrum_after;
+  Stats before_stats, after_stats;
+  for (std::size_t i = 0; i < n; ++i) {
+    const RawSample& s = samples[i];
+    const bool plotted = i % stride == 0;
+    if (s.saturated) {
+      if (plotted) {
+        rail_x.push_back(s.x);
+        rail_y.push_back(s.y);
+      }
+      continue;
+    }
+    const double truth = truth_of(i);
+    double before = NAN, after = NAN;
+    calib::AngleSample a = corrector->apply(s.x, s.y, s.temperature_c);
+    if (!std::isnan(truth)) {
+      errors_of(i, truth, before, after, a);
+      double t = std::fmod(truth, 360.0);
+      if (t < 0.0) t += 360.0;
+      spectrum_before.add(t, before);
+      spectrum_after.add(t, after);
+      before_stats.add(before);
+      after_stats.add(after);
+      if (plotted) {
+        angle.push_back(t);
+        e_before.push_back(before);
+        e_after.push_back(after);
+      }
+    }
+    if (plotted) {
+      raw_x.push_back(s.x);
+      raw_y.push_back(s.y);
+      cal_x.push_back(a.radius * std::cos(a.angle_rad));
+      cal_y.push_back(a.radius * std::sin(a.angle_rad));
     }
   }
-  rms_peak(e_before, tables.before_rms, tables.before_peak);
-  rms_peak(e_after, tables.after_rms, tables.after_peak);
+  before_stats.into(tables.before_rms, tables.before_peak);
+  after_stats.into(tables.after_rms, tables.after_peak);
   tables.truth_is_reference = truth_is_reference;
   tables.samples = n;
+  tables.saturated = log.saturated;
   tables.log = &log;
 
   auto add = [&](std::string name, const svg::Plot& plot) {
@@ -201,6 +245,10 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
     p.width = 520;
     p.height = 480;
     p.series.push_back(series("raw samples", raw_x, raw_y, svg::Style::kPoints, 1.2));
+    if (!rail_x.empty()) {
+      p.series.push_back(series("at the ADC rails (not used)", rail_x, rail_y, svg::Style::kPoints, 1.6));
+      p.series.back().color = "#d62728";
+    }
     add("lissajous_before", p);
   }
   {
@@ -231,7 +279,7 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
     q.series.back().color = "#d62728";
     add("angle_error_after", q);
 
-    const auto before = error_spectrum(angle, e_before), after_s = error_spectrum(angle, e_after);
+    const auto before = spectrum_before.amplitudes(16), after_s = spectrum_after.amplitudes(16);
     std::vector<double> orders;
     for (std::size_t k = 1; k <= before.size(); ++k) orders.push_back(static_cast<double>(k));
     auto s = base_plot("Angle error spectrum by harmonic order", "harmonic order of the angle error (per turn)",
@@ -246,8 +294,8 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
     tables.spectrum_before = before;
     tables.spectrum_after = after_s;
   }
-  if (after.points.size() >= 2) {
-    std::vector<calib::TemperaturePoint> pts = after.points;
+  if (after_set.points.size() >= 2) {
+    std::vector<calib::TemperaturePoint> pts = after_set.points;
     std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.temperature_c < b.temperature_c; });
     std::vector<double> t, ox, oy, ax, ay, dp;
     for (const auto& pt : pts) {
@@ -271,7 +319,7 @@ Result<Report, std::string> make_report(const EolLog& log, const ReportInput& in
     add("temperature_phase_shift", d);
   }
   if (!log.params.empty()) {
-    const std::int64_t t0 = std::min(sorted.front().timestamp_ns, log.params.front().timestamp_ns);
+    const std::int64_t t0 = std::min(samples.front().timestamp_ns, log.params.front().timestamp_ns);
     std::vector<double> t, ox, oy, ax, ay, dp;
     for (const ParamsSample& s : log.params) {
       t.push_back(static_cast<double>(s.timestamp_ns - t0) * 1e-9);

@@ -40,6 +40,7 @@ std::string render_html(const ReportTables& t, const std::vector<ReportFigure>& 
   row("valid SENSOR_RAW samples", std::to_string(t.samples));
   if (t.log) {
     row("SENSOR_RAW rejected (E2E / status)", std::to_string(t.log->rejected_e2e) + " / " + std::to_string(t.log->rejected_status));
+    row("samples at the ADC rails (saturated, not used)", std::to_string(t.saturated));
     row("REF_ANGLE frames (rejected by E2E)",
         std::to_string(t.log->references.size()) + " (" + std::to_string(t.log->rejected_reference_e2e) + ")");
     row("CALIB_PARAMS snapshots", std::to_string(t.log->params.size()));
@@ -53,11 +54,14 @@ std::string render_html(const ReportTables& t, const std::vector<ReportFigure>& 
   if (t.fitted) {
     const auto& p = t.fitted->primary();
     row("noise σ per channel (counts)", f("%.3f", p.noise_sigma));
-    row("Cramér–Rao bound on the calibration error, RMS (°)", f("%.6f", p.crb_rms_deg));
+    row("noise estimated from", p.noise_source);
+    row("arc covered (°) / distinct angles", f("%.0f", p.coverage_deg) + " / " + std::to_string(p.distinct_angles));
+    row("Cramér–Rao bound on the calibration error, RMS over the arc / a turn (°)",
+        f("%.6f", p.crb_rms_deg) + " / " + f("%.6f", p.crb_turn_rms_deg));
   }
   h += "</table>\n<p class=\"note\">The residual (calibrated angle minus reference) includes the noise of every single "
-       "sample; the Cramér–Rao bound is the smallest possible RMS error of the calibration itself (over a turn, on "
-       "noise-free signals) for this amount of data: it is far smaller than the residual and not comparable with it.</p>\n";
+       "sample; the Cramér–Rao bound is the smallest possible RMS error of the calibration itself (over the arc the samples "
+       "cover, on noise-free signals) for exactly these samples' angles: it is far smaller than the residual and not comparable with it.</p>\n";
 
   h += "<h2>Calibration parameters (after)</h2>\n<table>\n<tr>" + th("T (°C)") + th("offset x (counts)") +
        th("offset y (counts)") + th("amplitude x (counts)") + th("amplitude y (counts)") + th("Δφ = φy − φx (°)") +

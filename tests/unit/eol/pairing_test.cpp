@@ -15,26 +15,37 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
-TEST(EolPairing, SteppingPairsOnlyInPositionWithinTheWindow) {
-  std::vector<ReferenceSample> refs = {{0 * kMs, 10.0, false}, {100 * kMs, 20.0, true}, {110 * kMs, 20.0, true},
-                                       {200 * kMs, 25.0, false}, {300 * kMs, 30.0, true}};
+// A sample is at rest for sure only between two in-position frames of the same position, each at
+// most the window away: the table may leave right after an in-position frame (a real encoder sends
+// no frame then), and the next frame says so.
+TEST(EolPairing, SteppingPairsOnlySamplesBracketedByInPositionFramesOfOnePosition) {
+  std::vector<ReferenceSample> refs = {{0 * kMs, 10.0, false},  {100 * kMs, 20.0, true}, {110 * kMs, 20.0, true},
+                                       {120 * kMs, 20.0, true}, {130 * kMs, 24.0, false}, {140 * kMs, 30.0, true},
+                                       {150 * kMs, 30.0, true}, {200 * kMs, 30.0, true}, {210 * kMs, 40.0, true}};
   std::vector<RawSample> samples;
-  for (std::int64_t t : {50, 105, 119, 130, 131, 250, 305, 320, 321}) samples.push_back({t * kMs, 1.0, 2.0, 25.0});
+  for (std::int64_t t : {50, 100, 105, 119, 125, 135, 145, 160, 205, 215})
+    samples.push_back({t * kMs, 1.0f, 2.0f, 25.0f});
   const PairingResult r = pair_samples(samples, refs);
   EXPECT_EQ(r.bench, BenchKind::kStepping);
-  // 50: moving; 105/119/130 (age 20 ms, inclusive): paired with 20°; 131: too old; 250 moving; 305/320 paired; 321 old.
-  ASSERT_EQ(r.paired.size(), 5u);
-  EXPECT_EQ(r.unpaired, 4u);
+  // 50 moving; 100, 105, 119 between two 20° frames; 125: the next frame says moving (the table left
+  // somewhere after 120); 135 moving; 145 between two 30° frames; 160: the frames around it are 50 ms
+  // apart (beyond the 20 ms window); 205: the next frame is another position; 215: no frame after.
+  ASSERT_EQ(r.paired.size(), 4u);
+  EXPECT_EQ(r.unpaired, 6u);
+  EXPECT_EQ(r.paired[0].timestamp_ns, 100 * kMs);
+  EXPECT_EQ(r.paired[2].timestamp_ns, 119 * kMs);
   EXPECT_DOUBLE_EQ(r.paired[0].reference_deg, 20.0);
-  EXPECT_EQ(r.paired[2].timestamp_ns, 130 * kMs);
   EXPECT_DOUBLE_EQ(r.paired[3].reference_deg, 30.0);
-  EXPECT_EQ(r.paired[0].position, r.paired[2].position);  // the two 20° frames are one run
+  EXPECT_EQ(r.paired[0].position, r.paired[2].position);  // the three 20° frames are one run
   EXPECT_NE(r.paired[0].position, r.paired[3].position);
-  EXPECT_EQ(r.positions, 2u);
+  EXPECT_EQ(r.positions, 3u);
 
+  PairingOptions wide;
+  wide.window_ms = 60.0;
+  EXPECT_EQ(pair_samples(samples, refs, wide).paired.size(), 5u);  // 160 too
   PairingOptions narrow;
   narrow.window_ms = 5.0;
-  EXPECT_EQ(pair_samples(samples, refs, narrow).paired.size(), 2u);  // 105 and 305
+  EXPECT_EQ(pair_samples(samples, refs, narrow).paired.size(), 2u);  // 105 and 145, 5 ms from both frames
 }
 
 TEST(EolPairing, ContinuousInterpolatesTheUnwrappedAngleWithLatency) {
@@ -42,7 +53,7 @@ TEST(EolPairing, ContinuousInterpolatesTheUnwrappedAngleWithLatency) {
   std::vector<ReferenceSample> refs;
   for (int i = 0; i <= 100; ++i) refs.push_back({i * 10 * kMs, std::fmod(350.0 + i * 1.0, 360.0), false});
   std::vector<RawSample> samples;
-  for (int i = 0; i < 990; i += 7) samples.push_back({i * kMs + 3 * kMs, 0.0, 0.0, 25.0});
+  for (int i = 0; i < 990; i += 7) samples.push_back({i * kMs + 3 * kMs, 0.0f, 0.0f, 25.0f});
   PairingResult r = pair_samples(samples, refs);
   EXPECT_EQ(r.bench, BenchKind::kContinuous);
   ASSERT_EQ(r.paired.size(), samples.size());

@@ -13,7 +13,10 @@
 // holding at least 1 % of the samples, neighbours merged; samples in sparse bins, e.g. the ramps
 // between plateaus, are left out). One parameter set per group; together they form the store's
 // temperature table. Samples whose corrected radius falls outside the band after a first fit are
-// rejected and the set refitted.
+// rejected and the set refitted. Samples at the ADC rails are never used (nor, on a stepping
+// bench, the other samples of their position); a design that does not determine the method's model
+// (too few distinct angles, an ill-conditioned arc) is refused. Memory: 32 bytes per sample kept
+// beside the log's own 24.
 
 #include <cstddef>
 #include <cstdint>
@@ -58,9 +61,17 @@ struct CalibrationSetResult {
   bool has_zero = false;            // the method estimated the zero (φy)
   std::optional<double> residual_rms_deg;   // calibrated angle − reference (constant removed when !has_zero)
   std::optional<double> residual_peak_deg;
-  double crb_rms_deg = 0.0;         // Cramér–Rao bound on the calibration error for these samples
-  double noise_sigma = 0.0;         // per-channel noise σ estimated from the samples (counts)
+  // Cramér–Rao bound on the calibration error for exactly these samples' angles and this noise
+  // (Fisher information of the design, calib/design.hpp), RMS over the arc they cover; and over a
+  // full turn (the same on a full turn; larger when the arc is partial: extrapolation).
+  double crb_rms_deg = 0.0;
+  double crb_turn_rms_deg = 0.0;
+  // Per-channel noise σ (counts) from what the model cannot explain: the scatter at rest on a
+  // stepping bench, else the fit's residuals with their degrees of freedom (noise_source says which).
+  double noise_sigma = 0.0;
+  std::string noise_source;
   double coverage_deg = 0.0;
+  std::size_t distinct_angles = 0;  // of the samples used, 1° apart
   std::vector<std::string> warnings;
 };
 
@@ -72,10 +83,11 @@ struct CalibrateResult {
   std::size_t log_samples = 0;       // valid SENSOR_RAW samples in the log
   std::size_t paired = 0, unpaired = 0;
   std::size_t rejected_e2e = 0, rejected_reference_e2e = 0, rejected_status = 0, rejected_radius = 0;
+  std::size_t rejected_saturated = 0;    // samples at or near the ADC rails (EolLog::saturated)
   std::size_t excluded_temperature = 0;  // between plateaus (sparse temperature bins)
   std::vector<std::string> warnings;
   [[nodiscard]] std::size_t rejected() const {
-    return rejected_e2e + rejected_reference_e2e + rejected_status + rejected_radius;
+    return rejected_e2e + rejected_reference_e2e + rejected_status + rejected_radius + rejected_saturated;
   }
   // The set nearest 25 °C (the top-level fields of the JSON).
   [[nodiscard]] const CalibrationSetResult& primary() const;

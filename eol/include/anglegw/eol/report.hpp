@@ -11,6 +11,7 @@
 // "After" is the calibration store when given (its EOL table; online delta and zero offset not
 // applied), otherwise the calibration fitted on the log itself (nllsq with a reference, else ellipse).
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -50,13 +51,20 @@ struct ReportTables {
   calib::CalibrationSet after;
   std::optional<CalibrateResult> fitted;
   std::string bench = "none";
-  std::size_t samples = 0, paired = 0, unpaired = 0;
+  std::size_t samples = 0, paired = 0, unpaired = 0, saturated = 0;
   bool truth_is_reference = false;
   std::optional<double> before_rms, before_peak, after_rms, after_peak;
   std::vector<double> spectrum_before, spectrum_after;
   std::vector<std::string> warnings;
 };
 [[nodiscard]] std::string render_html(const ReportTables& tables, const std::vector<ReportFigure>& figures);
+
+// Errors binned by 1° of angle, for the spectrum by harmonic order (no per-sample storage).
+struct SpectrumBins {
+  std::array<double, 360> sum{}, count{};
+  void add(double angle_deg, double error);
+  [[nodiscard]] std::vector<double> amplitudes(int max_order) const;
+};
 }  // namespace detail
 
 [[nodiscard]] Result<Report, std::string> make_report(const EolLog& log, const ReportInput& input);
