@@ -254,6 +254,60 @@ inline double design_bound_deg(const Sensor& truth, const std::vector<double>& s
   return std::sqrt(sum / static_cast<double>(g.size()));
 }
 
+// The same without a reference: the angles of the samples are unknown (nuisance parameters), so
+// only the noise across the curve informs the shape (ox, oy, ax, ay, φx with φy fixed: the zero is
+// unobservable); the constant part of the error is removed.
+inline double free_design_bound_deg(const Sensor& truth, const std::vector<double>& sample_deg, double sigma,
+                                    const std::vector<double>& eval_deg,
+                                    const std::function<double(const Params6&, double, double)>& calibrated_deg) {
+  const Params6 p0 = params_of(truth);
+  const double steps[5] = {1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3};
+  Eigen::Matrix<double, 5, 5> fisher = Eigen::Matrix<double, 5, 5>::Zero();
+  for (double a : sample_deg) {
+    Eigen::Matrix<double, 2, 5> j;
+    for (int k = 0; k < 5; ++k) {
+      Params6 hi = p0, lo = p0;
+      hi[static_cast<std::size_t>(k)] += steps[k];
+      lo[static_cast<std::size_t>(k)] -= steps[k];
+      double xh, yh, xl, yl;
+      signals(sensor_of(hi), a * kDeg, xh, yh);
+      signals(sensor_of(lo), a * kDeg, xl, yl);
+      j(0, k) = (xh - xl) / (2.0 * steps[k]);
+      j(1, k) = (yh - yl) / (2.0 * steps[k]);
+    }
+    double x1, y1, x2, y2;
+    signals(truth, (a + 1e-4) * kDeg, x1, y1);
+    signals(truth, (a - 1e-4) * kDeg, x2, y2);
+    Eigen::Vector2d t(x1 - x2, y1 - y2);
+    t.normalize();
+    const Eigen::Matrix2d across = Eigen::Matrix2d::Identity() - t * t.transpose();
+    fisher += j.transpose() * across * j;
+  }
+  fisher /= sigma * sigma;
+  const Eigen::Matrix<double, 5, 5> cov = fisher.inverse();
+  std::vector<Eigen::Matrix<double, 5, 1>> g;
+  Eigen::Matrix<double, 5, 1> mean = Eigen::Matrix<double, 5, 1>::Zero();
+  for (double a : eval_deg) {
+    double x, y;
+    signals(truth, a * kDeg, x, y);
+    Eigen::Matrix<double, 5, 1> gi;
+    for (int k = 0; k < 5; ++k) {
+      Params6 hi = p0, lo = p0;
+      hi[static_cast<std::size_t>(k)] += steps[k];
+      lo[static_cast<std::size_t>(k)] -= steps[k];
+      gi(k) = std::remainder(calibrated_deg(hi, x, y) - calibrated_deg(lo, x, y), 360.0) / (2.0 * steps[k]);
+    }
+    g.push_back(gi);
+    mean += gi / static_cast<double>(eval_deg.size());
+  }
+  double sum = 0.0;
+  for (const auto& gi : g) {
+    const Eigen::Matrix<double, 5, 1> d = gi - mean;
+    sum += d.dot(cov * d);
+  }
+  return std::sqrt(sum / static_cast<double>(g.size()));
+}
+
 // Evaluation angles: every 0.5° of [start, start + span).
 inline std::vector<double> arc(double start_deg, double span_deg) {
   std::vector<double> a;

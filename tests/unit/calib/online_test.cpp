@@ -149,7 +149,7 @@ TEST(calib_rls, HalfTurnNeverUpdates) {
 TEST(calib_rls, MinimumCoverageGuard) {
   // Even when asked to update early, below 180° of data it returns INSUFFICIENT_COVERAGE.
   RlsOptions o;
-  o.min_update_coverage_deg = 90.0;
+  o.first_update_coverage_deg = 90.0;
   RlsConicEstimator est(eol_set(make_params(0.0)), o);
   Noise noise(43, 1e-3);
   CalibStatus seen = CalibStatus::kPending;
@@ -216,12 +216,24 @@ TEST(calib_rls, BoundedChangeRelativeToEol) {
   }
   EXPECT_EQ(seen, CalibStatus::kOutOfBounds);
   EXPECT_FALSE(est.state().valid);
-  // A 10% step is applied at most 5% per update.
+  // A 10% step is applied at most 5% per half turn of new data (the updates come every 30°).
   SensorParams near = make_params(1.0);
   near.offset_y += 0.1;
   RlsConicEstimator est2(eol_set(make_params(1.0)));
-  ASSERT_EQ(feed(est2, near, 0.8, 3600, noise), 1);
-  EXPECT_NEAR(est2.state().d_offset_y, 0.05 * std::sqrt(1.05 * 0.95), 1e-12);
+  const double a = std::sqrt(1.05 * 0.95);
+  int i = 0;
+  for (; i < 3600 && !est2.state().valid; ++i) {
+    const XY s = simulate_xy(near, i * 0.1 * kRadPerDeg);
+    est2.add(s.x + noise(), s.y + noise(), 25.0);
+  }
+  ASSERT_TRUE(est2.state().valid);
+  EXPECT_NEAR(est2.state().d_offset_y, 0.05 * a, 1e-12);  // the first update: one full step
+  for (const int end = i + 900; i < end; ++i) {  // a quarter turn more: half a step more at most
+    const XY s = simulate_xy(near, i * 0.1 * kRadPerDeg);
+    est2.add(s.x + noise(), s.y + noise(), 25.0);
+  }
+  EXPECT_GT(est2.state().d_offset_y, 0.05 * a);
+  EXPECT_LE(est2.state().d_offset_y, 0.075 * a + 1e-12);
   feed(est2, near, 3.0, 3600, noise);
   EXPECT_NEAR(est2.state().d_offset_y, 0.1, 2e-4);
 }
