@@ -194,6 +194,13 @@ Result<Corrector, CalibError> Corrector::create(const CalibrationSet& set, const
   return c;
 }
 
+double Corrector::table_temperature_c(double temperature_c) const noexcept {
+  if (point_count_ == 0) return temperature_c;
+  const double lo = points_[0].temperature_c, hi = points_[point_count_ - 1].temperature_c;
+  if (!std::isfinite(temperature_c)) return lo;  // as locate(): NaN takes the first point
+  return std::clamp(temperature_c, lo, hi);
+}
+
 SensorParams Corrector::params_at(double temperature_c) const noexcept {
   const Interp ip = locate(point_count_, [&](std::size_t i) { return points_[i].temperature_c; }, temperature_c);
   SensorParams p = blend(points_[ip.i0].params, points_[ip.i1].params, ip.w);

@@ -1,4 +1,5 @@
 #include <anglegw/calib/apply.hpp>
+#include <anglegw/calib/saturation.hpp>
 
 #include <gtest/gtest.h>
 
@@ -182,6 +183,11 @@ TEST(calib_apply, TemperatureTableInterpolatesLinearlyAndClamps) {
   EXPECT_NEAR(set.eol_params_at(-40.0).offset_x, 0.03, 1e-15);  // clamped
   EXPECT_NEAR(set.eol_params_at(150.0).offset_x, 0.07, 1e-15);
   Corrector c = Corrector::create(set).value();
+  // Seen: CALIB_PARAMS page 6 said 100 °C (the sensor's temperature) while the 85 °C set was in use.
+  EXPECT_DOUBLE_EQ(c.table_temperature_c(100.0), 85.0);
+  EXPECT_DOUBLE_EQ(c.table_temperature_c(-40.0), -15.0);
+  EXPECT_DOUBLE_EQ(c.table_temperature_c(35.5), 35.5);
+  EXPECT_DOUBLE_EQ(c.table_temperature_c(NAN), -15.0);
   for (double t : {-30.0, -15.0, 10.0, 35.0, 60.0, 85.0, 100.0}) {
     const SensorParams truth = set.eol_params_at(t);
     for (int i = 0; i < 360; i += 17) {
@@ -250,6 +256,26 @@ TEST(calib_apply, ApplyDoesNotAllocate) {
   const long after = g_allocations.load();
   EXPECT_EQ(after, before);
   EXPECT_TRUE(std::isfinite(sum));
+}
+
+// The gateway's per-sample check for samples at the ADC rails: inline, no allocation; at or within
+// 0.1 % of the range of a rail, per channel; NaN is not a rail sample.
+TEST(calib_saturation, RailDetectorFlagsSamplesAtOrNearTheRails) {
+  const RailDetector int16;  // X_RAW / Y_RAW of the shipped DBC
+  const RailDetector twelve_bit(AdcRange{-2048.0, 2047.0}, AdcRange{0.0, 4095.0});
+  const std::pair<double, double> samples[] = {{32767.0, 0.0},   {0.0, -32768.0},  {32702.0, 0.0}, {32701.0, 0.0},
+                                               {-32703.0, 0.0},  {-32702.0, 32701.0}, {NAN, 0.0},  {1e9, 0.0}};
+  const bool want[] = {true, true, true, false, true, false, false, true};
+  const std::pair<double, double> adc_samples[] = {{2047.0, 2000.0}, {0.0, 0.0}, {0.0, 2000.0}, {-2045.0, 2000.0}};
+  const bool want_adc[] = {true, true, false, true};  // y at its lower rail; within 4.1 counts of −2048
+  bool got[8] = {}, got_adc[4] = {};
+  const long before = g_allocations.load();
+  for (int i = 0; i < 8; ++i) got[i] = int16.at_rail(samples[i].first, samples[i].second);
+  for (int i = 0; i < 4; ++i) got_adc[i] = twelve_bit.at_rail(adc_samples[i].first, adc_samples[i].second);
+  const long after = g_allocations.load();
+  EXPECT_EQ(after, before);
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(got[i], want[i]) << samples[i].first << ", " << samples[i].second;
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(got_adc[i], want_adc[i]) << adc_samples[i].first << ", " << adc_samples[i].second;
 }
 
 }  // namespace

@@ -22,6 +22,7 @@
 #include "anglegw/dbc/codec.hpp"
 #include "anglegw/dbc/parser.hpp"
 #include "anglegw/protocol/e2e.hpp"
+#include "anglegw/protocol/signal_range.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -985,3 +986,37 @@ TEST(roles_opendbc, toyota_coarse_plus_fine_angle) {
 }
 
 }  // namespace
+
+// The ADC rails the saturation check uses: the DBC signal's [min|max], else what its bits hold,
+// through the binding's gain and offset.
+TEST(roles, readable_range_is_the_signal_range_through_the_binding) {
+  const ResolvedRoles roles = default_roles(1);
+  const auto x = readable_range(roles, Role::kRawX);
+  ASSERT_TRUE(x.has_value());
+  EXPECT_DOUBLE_EQ(x->min, -32768.0);
+  EXPECT_DOUBLE_EQ(x->max, 32767.0);
+  EXPECT_FALSE(readable_range(resolve_or_fail(empty_role_map(), {shipped().source()}), Role::kRawX).has_value());
+
+  static constexpr const char* kAdcDbc = R"(VERSION ""
+BU_: ECU GW
+BO_ 160 SENSOR_RAW: 8 ECU
+ SG_ CRC : 0|8@1+ (1,0) [0|255] "" GW
+ SG_ COUNTER : 8|4@1+ (1,0) [0|15] "" GW
+ SG_ X_RAW : 16|12@1+ (1,-2048) [0|0] "counts" GW
+ SG_ Y_RAW : 32|16@1- (0.5,0) [-1000|1000] "counts" GW
+)";
+  auto db = dbc::parse_string(kAdcDbc);
+  ASSERT_TRUE(db) << db.error().to_string();
+  const dbc::Codec codec(*db);
+  RoleMap map = empty_role_map();
+  ASSERT_TRUE(apply_role_spec(map, "sensor_raw_message", "SENSOR_RAW"));
+  ASSERT_TRUE(apply_role_spec(map, "raw_x", "X_RAW"));
+  ASSERT_TRUE(apply_role_spec(map, "raw_y", "Y_RAW gain=2 offset=10"));
+  const ResolvedRoles adc = resolve_or_fail(map, {DbcSource{"adc.dbc", &*db, &codec}});
+  const auto ax = readable_range(adc, Role::kRawX), ay = readable_range(adc, Role::kRawY);
+  ASSERT_TRUE(ax && ay);
+  EXPECT_DOUBLE_EQ(ax->min, -2048.0);  // [0|0]: the 12 bits, offset −2048
+  EXPECT_DOUBLE_EQ(ax->max, 2047.0);
+  EXPECT_DOUBLE_EQ(ay->min, -1990.0);  // declared [−1000|1000], then ×2 + 10
+  EXPECT_DOUBLE_EQ(ay->max, 2010.0);
+}

@@ -101,6 +101,10 @@ class Corrector {
   [[nodiscard]] RadiusBand radius_band() const noexcept { return band_; }
   // Parameters in use at temperature_c (EOL interpolated + online delta).
   [[nodiscard]] SensorParams params_at(double temperature_c) const noexcept;
+  // The temperature the table is evaluated at for temperature_c: clamped to the range of its
+  // points (outside it the nearest set is used as it is). What CALIB_PARAMS' SET_TEMPERATURE must
+  // show ("the interpolation point in use"), not the sensor's own temperature.
+  [[nodiscard]] double table_temperature_c(double temperature_c) const noexcept;
   // True when a harmonic correction table is applied.
   [[nodiscard]] bool harmonic_correction() const noexcept { return table_size_ > 0; }
 
