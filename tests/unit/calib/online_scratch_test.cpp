@@ -196,8 +196,7 @@ TEST(calib_rls_scratch, RefusesWhatTheModelDoesNotAllow) {
 TEST(calib_rls, RecoversFromAnOffsetStepOnSweepsAndConstantRotation) {
   const double sigma = 1e-3;
   const std::size_t n = 4096;  // samples per turn of travel (sweeps: on average)
-  const double bound = crb_reference_free_rad(sigma, 1.0, n) * kDegPerRad;
-  constexpr int kTrials = 40;
+  constexpr int kTrials = 60;
   for (bool sweep : {false, true}) {
     const std::uint64_t seed0 = sweep ? 22000 : 22500;
     std::printf("[step] %s, seeds %llu + k, k < %d\n", sweep ? "±1.5-turn sweeps" : "constant rotation",
@@ -207,7 +206,7 @@ TEST(calib_rls, RecoversFromAnOffsetStepOnSweepsAndConstantRotation) {
     int within = 0;
     std::vector<double> ratios;
     for (int k = 0; k < kTrials; ++k) {
-      const bench::Sensor truth = sensor(0.03, -0.02, 1.04, 0.96, 2.0 * (u(rng) - 0.5) * 5.0, 360.0 * u(rng));
+      const bench::Sensor truth = sensor(0.03, -0.02, 1.04, 0.96, 2.0 * (u(rng) - 0.5) * 5.0, 360.0 * u(rng) - 180.0);
       // Sweep: θ = c + 540°·sin(2πi/P); a period travels 6 turns, so P = 6n samples.
       const double c = 360.0 * u(rng), phase = u(rng);
       const auto angle = [&](std::size_t i) {
@@ -223,16 +222,19 @@ TEST(calib_rls, RecoversFromAnOffsetStepOnSweepsAndConstantRotation) {
       stepped.ox += 0.02 * std::cos(d);
       stepped.oy += 0.02 * std::sin(d);
       feed.truth = stepped;
-      // 1.5 turns of travel after the step.
+      // 1.5 turns of travel after the step; the bound is that of the last turn's samples (what the
+      // memory can hold: a sweep's speed varies).
       double travelled = 0.0;
-      std::size_t i = step_at;
+      std::size_t i = step_at, last_turn = 0;
       double last = angle(i);
       while (travelled < 540.0) {
         feed.run(est, angle, i, i + 1);
         ++i;
         travelled += std::fabs(angle(i) - last);
         last = angle(i);
+        last_turn += travelled > 180.0 ? 1 : 0;
       }
+      const double bound = crb_reference_free_rad(sigma, 1.0, last_turn) * kDegPerRad;
       const double e = error_deg(est, stepped);
       ratios.push_back(e / bound);
       within += e <= 2.0 * bound ? 1 : 0;

@@ -111,7 +111,7 @@ class MinMaxEstimator {
 
 struct RlsOptions {
   std::size_t sectors = 36;                 // angular sectors (360/sectors degrees each), <= kMaxSectors
-  double forgetting = 0.0;                  // weight kept of a sector's previous passes when revisited
+  double forgetting = 0.5;                  // weight kept of a sector's previous passes when revisited
   double first_update_coverage_deg = 270.0; // sectors with data before the first update (and after a restart)
   double min_update_coverage_deg = 30.0;    // fresh sectors since the last update for the next one
   double min_coverage_deg = 180.0;          // never update below this (kInsufficientCoverage)
