@@ -44,9 +44,15 @@ void evaluate(const SensorParams& p, std::uint32_t orders, double theta, Point& 
   out.tx = -p.amplitude_x * sx;
   out.ty = p.amplitude_y * cy;
   int k = 6;
-  for (int h = 2; h <= kMaxHarmonicOrder; ++h) {
+  // cos hθ, sin hθ by the angle-addition recurrence, up to the highest order in play.
+  const int top = std::max(p.highest_harmonic(), orders == 0 ? 1 : 31 - __builtin_clz(orders));
+  const double c1 = std::cos(theta), s1 = std::sin(theta);
+  double ch = c1, sh = s1;
+  for (int h = 2; h <= top; ++h) {
     const HarmonicTerm& t = p.harmonics[static_cast<std::size_t>(h)];
-    const double ch = std::cos(h * theta), sh = std::sin(h * theta);
+    const double next_c = ch * c1 - sh * s1;
+    sh = sh * c1 + ch * s1;
+    ch = next_c;
     out.dx += t.x_cos * ch + t.x_sin * sh;
     out.dy += t.y_cos * ch + t.y_sin * sh;
     out.tx += h * (-t.x_cos * sh + t.x_sin * ch);
@@ -61,9 +67,9 @@ void evaluate(const SensorParams& p, std::uint32_t orders, double theta, Point& 
 }
 
 // g = ∂θ/∂p = −(d × J)/(d × d'), restricted to the first `n` parameters.
-Eigen::VectorXd sensitivity(const Point& pt, int n) {
+void sensitivity(const Point& pt, int n, Eigen::VectorXd& g) {
   const double cross = pt.dx * pt.ty - pt.dy * pt.tx;
-  return -(pt.dx * pt.jy.head(n) - pt.dy * pt.jx.head(n)) / cross;
+  g.noalias() = (pt.dy * pt.jx.head(n) - pt.dx * pt.jy.head(n)) / cross;
 }
 
 // Covariance (σ² = 1) from the Fisher matrix, equilibrated; false when singular.
@@ -86,22 +92,26 @@ bool invert(const Eigen::MatrixXd& fisher, Eigen::MatrixXd& cov, double& conditi
   return true;
 }
 
-// RMS over the evaluation angles (on the arc / a whole turn) of the error's standard deviation.
+// RMS over the evaluation angles (every degree; on the arc, and over a whole turn) of the error's
+// standard deviation. `gradient(theta, g)` fills g.
 template <typename Gradient>
 void evaluate_bound(const AngleHistogram& angles, const Eigen::MatrixXd& cov, bool remove_constant, Gradient&& gradient,
                     DesignBound& out) {
-  constexpr int kPoints = 720;
+  constexpr int kPoints = 360;
   const Eigen::Index n = cov.rows();
-  for (int pass = 0; pass < 2; ++pass) {
-    const bool arc_only = pass == 0;
+  Eigen::VectorXd g(n), cg(n);
+  const bool full = angles.full_turn();
+  for (int pass = 0; pass < (full ? 1 : 2); ++pass) {
+    const bool arc_only = pass == 0 && !full;
     double sum = 0.0;
     int count = 0;
     Eigen::VectorXd mean = Eigen::VectorXd::Zero(n);
     for (int i = 0; i < kPoints; ++i) {
       const double deg = (i + 0.5) * 360.0 / kPoints;
       if (arc_only && !angles.on_covered_arc(deg)) continue;
-      const Eigen::VectorXd g = gradient(deg * kRadPerDeg);
-      sum += g.dot(cov * g);
+      gradient(deg * kRadPerDeg, g);
+      cg.noalias() = cov * g;
+      sum += g.dot(cg);
       mean += g;
       ++count;
     }
@@ -109,7 +119,9 @@ void evaluate_bound(const AngleHistogram& angles, const Eigen::MatrixXd& cov, bo
     mean /= count;
     double var = sum / count;
     if (remove_constant) var -= mean.dot(cov * mean);
-    (arc_only ? out.arc_rms_rad : out.turn_rms_rad) = std::sqrt(std::max(0.0, var));
+    const double rms = std::sqrt(std::max(0.0, var));
+    if (full) out.arc_rms_rad = out.turn_rms_rad = rms;
+    else (arc_only ? out.arc_rms_rad : out.turn_rms_rad) = rms;
   }
 }
 
@@ -245,9 +257,9 @@ DesignBound reference_design_bound(const SensorParams& params, std::uint32_t har
     return out;
   }
   cov *= sigma * sigma;
-  evaluate_bound(angles, cov, remove_constant, [&](double theta) {
+  evaluate_bound(angles, cov, remove_constant, [&](double theta, Eigen::VectorXd& g) {
     evaluate(params, harmonic_orders, theta, pt);
-    return sensitivity(pt, n);
+    sensitivity(pt, n, g);
   }, out);
   return out;
 }
@@ -277,9 +289,9 @@ DesignBound reference_free_design_bound(const SensorParams& params, const AngleH
     return out;
   }
   cov *= sigma * sigma;
-  evaluate_bound(angles, cov, true, [&](double theta) {
+  evaluate_bound(angles, cov, true, [&](double theta, Eigen::VectorXd& g) {
     evaluate(p, 0, theta, pt);
-    return sensitivity(pt, kShape);
+    sensitivity(pt, kShape, g);
   }, out);
   return out;
 }
