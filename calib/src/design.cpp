@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 namespace anglegw::calib {
@@ -125,6 +126,23 @@ void evaluate_bound(const AngleHistogram& angles, const Eigen::MatrixXd& cov, bo
   }
 }
 
+// The bound from the (upper-triangle) Fisher information at σ = 1 and the gradient of the error.
+template <typename Gradient>
+DesignBound bound_of(Eigen::MatrixXd& fisher, double sigma, const AngleHistogram& angles, bool remove_constant,
+                     Gradient&& gradient) {
+  DesignBound out;
+  fisher = fisher.selfadjointView<Eigen::Upper>();
+  Eigen::MatrixXd cov;
+  out.determined = sigma > 0.0 && invert(fisher, cov, out.condition);
+  if (!out.determined) {
+    out.arc_rms_rad = out.turn_rms_rad = INFINITY;
+    return out;
+  }
+  cov *= sigma * sigma;
+  evaluate_bound(angles, cov, remove_constant, gradient, out);
+  return out;
+}
+
 }  // namespace
 
 void AngleHistogram::add(double angle_deg, std::uint32_t count) noexcept {
@@ -226,6 +244,18 @@ std::size_t AngleHistogram::distinct_angles(double resolution_deg) const noexcep
   return std::min(distinct, static_cast<std::size_t>(360.0 / resolution_deg));
 }
 
+std::string design_refusal(double factor, double max_factor, std::size_t distinct_angles, double coverage_deg,
+                           std::string_view samples, std::string_view model) {
+  if (!(max_factor > 0.0) || factor <= max_factor) return {};
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "the %.*s (%zu distinct angles, %.0f° covered) do not determine the %.*s: its error would be %.3g× the "
+                "noise of a single sample (ill-conditioned design)",
+                static_cast<int>(samples.size()), samples.data(), distinct_angles, coverage_deg,
+                static_cast<int>(model.size()), model.data(), factor);
+  return buf;
+}
+
 std::uint32_t harmonic_orders_of(const SensorParams& params) noexcept {
   std::uint32_t orders = 0;
   for (int h = 2; h <= kMaxHarmonicOrder; ++h) {
@@ -237,7 +267,6 @@ std::uint32_t harmonic_orders_of(const SensorParams& params) noexcept {
 
 DesignBound reference_design_bound(const SensorParams& params, std::uint32_t harmonic_orders,
                                    const AngleHistogram& angles, double sigma, bool remove_constant) {
-  DesignBound out;
   harmonic_orders &= ((1u << (kMaxHarmonicOrder + 1)) - 1u) & ~3u;
   const int n = parameter_count(harmonic_orders);
   Eigen::MatrixXd fisher = Eigen::MatrixXd::Zero(n, n);
@@ -249,23 +278,13 @@ DesignBound reference_design_bound(const SensorParams& params, std::uint32_t har
     fisher.selfadjointView<Eigen::Upper>().rankUpdate(pt.jx, w);
     fisher.selfadjointView<Eigen::Upper>().rankUpdate(pt.jy, w);
   }
-  fisher = fisher.selfadjointView<Eigen::Upper>();
-  Eigen::MatrixXd cov;
-  out.determined = sigma > 0.0 && invert(fisher, cov, out.condition);
-  if (!out.determined) {
-    out.arc_rms_rad = out.turn_rms_rad = INFINITY;
-    return out;
-  }
-  cov *= sigma * sigma;
-  evaluate_bound(angles, cov, remove_constant, [&](double theta, Eigen::VectorXd& g) {
+  return bound_of(fisher, sigma, angles, remove_constant, [&](double theta, Eigen::VectorXd& g) {
     evaluate(params, harmonic_orders, theta, pt);
     sensitivity(pt, n, g);
-  }, out);
-  return out;
+  });
 }
 
 DesignBound reference_free_design_bound(const SensorParams& params, const AngleHistogram& angles, double sigma) {
-  DesignBound out;
   SensorParams p = params;
   p.clear_harmonics();
   constexpr int kShape = 5;  // Ox, Oy, Ax, Ay, φx (φy fixed: the zero is not observable)
@@ -281,19 +300,10 @@ DesignBound reference_free_design_bound(const SensorParams& params, const AngleH
     const Eigen::VectorXd jn = nx * pt.jx.head(kShape) + ny * pt.jy.head(kShape);
     fisher.selfadjointView<Eigen::Upper>().rankUpdate(jn, static_cast<double>(angles.count(b)));
   }
-  fisher = fisher.selfadjointView<Eigen::Upper>();
-  Eigen::MatrixXd cov;
-  out.determined = sigma > 0.0 && invert(fisher, cov, out.condition);
-  if (!out.determined) {
-    out.arc_rms_rad = out.turn_rms_rad = INFINITY;
-    return out;
-  }
-  cov *= sigma * sigma;
-  evaluate_bound(angles, cov, true, [&](double theta, Eigen::VectorXd& g) {
+  return bound_of(fisher, sigma, angles, true, [&](double theta, Eigen::VectorXd& g) {
     evaluate(p, 0, theta, pt);
     sensitivity(pt, kShape, g);
-  }, out);
-  return out;
+  });
 }
 
 }  // namespace anglegw::calib

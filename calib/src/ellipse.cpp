@@ -201,14 +201,10 @@ Result<EllipseFit, CalibError> fit_ellipse_impl(std::span<const Sample> samples,
   out.design_factor = unit.determined ? unit.design_factor(1.0, a) : INFINITY;
   out.crb_arc_rms_deg = unit.arc_rms_rad * out.noise_sigma * kDegPerRad;
   out.crb_turn_rms_deg = unit.turn_rms_rad * out.noise_sigma * kDegPerRad;
-  if (options.max_design_factor > 0.0 && !(out.design_factor <= options.max_design_factor)) {
-    char buf[240];
-    std::snprintf(buf, sizeof buf,
-                  "the samples (%zu distinct angles, %.0f° covered) do not determine the ellipse: its error would be "
-                  "%.3g× the noise of a single sample (ill-conditioned design)",
-                  out.distinct_angles, out.coverage_deg, out.design_factor);
-    return unexpected(fail(CalibStatus::kIllConditioned, buf));
-  }
+  if (std::string why = design_refusal(out.design_factor, options.max_design_factor, out.distinct_angles,
+                                       out.coverage_deg, "samples", "ellipse");
+      !why.empty())
+    return unexpected(fail(CalibStatus::kIllConditioned, std::move(why)));
   const double d = p.phase_shift_deg() * kRadPerDeg;
   const double ts = std::tan(d), ic = 1.0 / std::cos(d);
   double rr = 0.0;

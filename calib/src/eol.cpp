@@ -286,14 +286,10 @@ Result<void, CalibError> design_check(const AngleHistogram& angles, const Sensor
   r.design_factor = unit.determined ? unit.design_factor(1.0, a) : INFINITY;
   r.crb_arc_rms_deg = unit.arc_rms_rad * r.noise_sigma * kDegPerRad;
   r.crb_turn_rms_deg = unit.turn_rms_rad * r.noise_sigma * kDegPerRad;
-  if (max_factor > 0.0 && !(r.design_factor <= max_factor)) {
-    char buf[320];
-    std::snprintf(buf, sizeof buf,
-                  "the reference angles (%zu distinct angles, %.0f° covered) do not determine the model: its error "
-                  "would be %.3g× the noise of a single sample (ill-conditioned design)",
-                  r.distinct_angles, r.coverage_deg, r.design_factor);
-    return unexpected(fail(CalibStatus::kIllConditioned, buf));
-  }
+  if (std::string why = design_refusal(r.design_factor, max_factor, r.distinct_angles, r.coverage_deg,
+                                       "reference angles", "model");
+      !why.empty())
+    return unexpected(fail(CalibStatus::kIllConditioned, std::move(why)));
   return {};
 }
 

@@ -205,6 +205,40 @@ inline Sensor sensor_of(const Params6& p) {
   return s;
 }
 
+// ∂(x, y)/∂p at angle a (degrees) by central differences, for the first K parameters.
+template <int K>
+Eigen::Matrix<double, 2, K> model_jacobian(const Params6& p0, const double (&steps)[K], double a_deg) {
+  Eigen::Matrix<double, 2, K> j;
+  for (int k = 0; k < K; ++k) {
+    Params6 hi = p0, lo = p0;
+    hi[static_cast<std::size_t>(k)] += steps[k];
+    lo[static_cast<std::size_t>(k)] -= steps[k];
+    double xh, yh, xl, yl;
+    signals(sensor_of(hi), a_deg * kDeg, xh, yh);
+    signals(sensor_of(lo), a_deg * kDeg, xl, yl);
+    j(0, k) = (xh - xl) / (2.0 * steps[k]);
+    j(1, k) = (yh - yl) / (2.0 * steps[k]);
+  }
+  return j;
+}
+
+// ∂(calibrated angle)/∂p at the noise-free sample of angle a, for the first K parameters.
+template <int K>
+Eigen::Matrix<double, K, 1> angle_gradient(const Sensor& truth, const double (&steps)[K], double a_deg,
+                                           const std::function<double(const Params6&, double, double)>& calibrated) {
+  const Params6 p0 = params_of(truth);
+  double x, y;
+  signals(truth, a_deg * kDeg, x, y);
+  Eigen::Matrix<double, K, 1> g;
+  for (int k = 0; k < K; ++k) {
+    Params6 hi = p0, lo = p0;
+    hi[static_cast<std::size_t>(k)] += steps[k];
+    lo[static_cast<std::size_t>(k)] -= steps[k];
+    g(k) = std::remainder(calibrated(hi, x, y) - calibrated(lo, x, y), 360.0) / (2.0 * steps[k]);
+  }
+  return g;
+}
+
 inline double design_bound_deg(const Sensor& truth, const std::vector<double>& sample_deg, double sigma,
                                const std::vector<double>& eval_deg,
                                const std::function<double(const Params6&, double, double)>& calibrated_deg,
@@ -213,37 +247,14 @@ inline double design_bound_deg(const Sensor& truth, const std::vector<double>& s
   const double steps[6] = {1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3, 1e-3};
   Eigen::Matrix<double, 6, 6> fisher = Eigen::Matrix<double, 6, 6>::Zero();
   for (double a : sample_deg) {
-    Eigen::Matrix<double, 2, 6> j;
-    for (int k = 0; k < 6; ++k) {
-      Params6 hi = p0, lo = p0;
-      hi[static_cast<std::size_t>(k)] += steps[k];
-      lo[static_cast<std::size_t>(k)] -= steps[k];
-      double xh, yh, xl, yl;
-      signals(sensor_of(hi), a * kDeg, xh, yh);
-      signals(sensor_of(lo), a * kDeg, xl, yl);
-      j(0, k) = (xh - xl) / (2.0 * steps[k]);
-      j(1, k) = (yh - yl) / (2.0 * steps[k]);
-    }
+    const Eigen::Matrix<double, 2, 6> j = model_jacobian(p0, steps, a);
     fisher += j.transpose() * j;
   }
   fisher /= sigma * sigma;
   const Eigen::Matrix<double, 6, 6> cov = fisher.inverse();
   // Sensitivity of the calibrated angle to the estimated parameters, at each evaluation angle.
   std::vector<Eigen::Matrix<double, 6, 1>> g;
-  for (double a : eval_deg) {
-    double x, y;
-    signals(truth, a * kDeg, x, y);
-    Eigen::Matrix<double, 6, 1> gi;
-    for (int k = 0; k < 6; ++k) {
-      Params6 hi = p0, lo = p0;
-      hi[static_cast<std::size_t>(k)] += steps[k];
-      lo[static_cast<std::size_t>(k)] -= steps[k];
-      double d = calibrated_deg(hi, x, y) - calibrated_deg(lo, x, y);
-      d = std::remainder(d, 360.0);
-      gi(k) = d / (2.0 * steps[k]);
-    }
-    g.push_back(gi);
-  }
+  for (double a : eval_deg) g.push_back(angle_gradient(truth, steps, a, calibrated_deg));
   Eigen::Matrix<double, 6, 1> mean = Eigen::Matrix<double, 6, 1>::Zero();
   for (const auto& gi : g) mean += gi / static_cast<double>(g.size());
   double sum = 0.0;
@@ -264,17 +275,7 @@ inline double free_design_bound_deg(const Sensor& truth, const std::vector<doubl
   const double steps[5] = {1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3 * truth.ax, 1e-3};
   Eigen::Matrix<double, 5, 5> fisher = Eigen::Matrix<double, 5, 5>::Zero();
   for (double a : sample_deg) {
-    Eigen::Matrix<double, 2, 5> j;
-    for (int k = 0; k < 5; ++k) {
-      Params6 hi = p0, lo = p0;
-      hi[static_cast<std::size_t>(k)] += steps[k];
-      lo[static_cast<std::size_t>(k)] -= steps[k];
-      double xh, yh, xl, yl;
-      signals(sensor_of(hi), a * kDeg, xh, yh);
-      signals(sensor_of(lo), a * kDeg, xl, yl);
-      j(0, k) = (xh - xl) / (2.0 * steps[k]);
-      j(1, k) = (yh - yl) / (2.0 * steps[k]);
-    }
+    const Eigen::Matrix<double, 2, 5> j = model_jacobian(p0, steps, a);
     double x1, y1, x2, y2;
     signals(truth, (a + 1e-4) * kDeg, x1, y1);
     signals(truth, (a - 1e-4) * kDeg, x2, y2);
@@ -288,17 +289,8 @@ inline double free_design_bound_deg(const Sensor& truth, const std::vector<doubl
   std::vector<Eigen::Matrix<double, 5, 1>> g;
   Eigen::Matrix<double, 5, 1> mean = Eigen::Matrix<double, 5, 1>::Zero();
   for (double a : eval_deg) {
-    double x, y;
-    signals(truth, a * kDeg, x, y);
-    Eigen::Matrix<double, 5, 1> gi;
-    for (int k = 0; k < 5; ++k) {
-      Params6 hi = p0, lo = p0;
-      hi[static_cast<std::size_t>(k)] += steps[k];
-      lo[static_cast<std::size_t>(k)] -= steps[k];
-      gi(k) = std::remainder(calibrated_deg(hi, x, y) - calibrated_deg(lo, x, y), 360.0) / (2.0 * steps[k]);
-    }
-    g.push_back(gi);
-    mean += gi / static_cast<double>(eval_deg.size());
+    g.push_back(angle_gradient(truth, steps, a, calibrated_deg));
+    mean += g.back() / static_cast<double>(eval_deg.size());
   }
   double sum = 0.0;
   for (const auto& gi : g) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "calib_sim.hpp"
+#include "bench_calib.hpp"
 #include "independent_bench.hpp"
 
 namespace anglegw::calib {
@@ -72,35 +73,15 @@ TEST(calib_design, UniformTurnGivesTheClosedForms) {
 // On a partial arc the analytic sensitivity −(d × δm)/(d × d') gives what an independent
 // finite-difference computation through the product's corrector gives.
 TEST(calib_design, PartialArcBoundMatchesAnIndependentFisherComputation) {
-  bench::Sensor s;  // counts: Ox 150, Oy −90, Ax 10000, Ay 9800, Δφ 1°
-  SensorParams p;
-  p.offset_x = s.ox;
-  p.offset_y = s.oy;
-  p.amplitude_x = s.ax;
-  p.amplitude_y = s.ay;
-  p.phase_x_deg = s.phx_deg;
-  p.phase_y_deg = s.phy_deg;
+  const bench::Sensor s;  // counts: Ox 150, Oy −90, Ax 10000, Ay 9800, Δφ 1°
+  const SensorParams p = bench::sensor_params(s);
   std::vector<double> angles;
   AngleHistogram h;
   for (int i = 0; i < 2000; ++i) {
     angles.push_back(40.0 + 0.1 * i);
     h.add(angles.back());
   }
-  const auto calibrated = [](const bench::Params6& q, double x, double y) {
-    SensorParams e;
-    e.offset_x = q[0];
-    e.offset_y = q[1];
-    e.amplitude_x = q[2];
-    e.amplitude_y = q[3];
-    e.phase_x_deg = q[4];
-    e.phase_y_deg = q[5];
-    CalibrationSet set;
-    set.points.push_back({25.0, e});
-    set.radius_band = {0.0, 1e9};
-    CorrectorOptions o;
-    o.arctan = ArctanMethod::kStd;
-    return Corrector::create(set, o).value().apply(x, y, 25.0).angle_deg;
-  };
+  const auto& calibrated = bench::calibrated_deg;
   const DesignBound b = reference_design_bound(p, 0, h, 3.0);
   ASSERT_FALSE(h.full_turn());
   const double arc = bench::design_bound_deg(s, angles, 3.0, bench::arc(40.0, 200.0), calibrated);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "calib_sim.hpp"
+#include "bench_calib.hpp"
 #include "independent_bench.hpp"
 
 namespace anglegw::calib {
@@ -30,17 +31,6 @@ bench::Sensor sensor(double ox, double oy, double ax, double ay, double shift_de
   s.phy_deg = phase_y_deg;
   s.phx_deg = phase_y_deg - shift_deg;
   return s;
-}
-
-SensorParams calib_params(const bench::Sensor& s) {
-  SensorParams p;
-  p.offset_x = s.ox;
-  p.offset_y = s.oy;
-  p.amplitude_x = s.ax;
-  p.amplitude_y = s.ay;
-  p.phase_x_deg = s.phx_deg;
-  p.phase_y_deg = s.phy_deg;
-  return p;
 }
 
 CalibrationSet set_of(const SensorParams& p) {
@@ -72,7 +62,7 @@ struct Feeder {
 // estimator's active parameters against the truth, over a turn.
 template <typename Est>
 double error_deg(const Est& est, const bench::Sensor& truth) {
-  return test::calibration_error(calib_params(truth), est.params(), true, 720).rms_deg;
+  return test::calibration_error(bench::sensor_params(truth), est.params(), true, 720).rms_deg;
 }
 
 // The reference-free Cramér–Rao bound of one turn of n equally spaced samples for this sensor (a very
@@ -80,23 +70,8 @@ double error_deg(const Est& est, const bench::Sensor& truth) {
 double exact_bound_deg(const bench::Sensor& truth, double sigma, std::size_t n) {
   std::vector<double> angles;
   for (std::size_t i = 0; i < n; i += 8) angles.push_back(360.0 * static_cast<double>(i) / static_cast<double>(n));
-  const auto calibrated = [](const bench::Params6& p, double x, double y) {
-    CalibrationSet set;
-    SensorParams q;
-    q.offset_x = p[0];
-    q.offset_y = p[1];
-    q.amplitude_x = p[2];
-    q.amplitude_y = p[3];
-    q.phase_x_deg = p[4];
-    q.phase_y_deg = p[5];
-    set.points.push_back({25.0, q});
-    set.radius_band = {0.0, 1e9};
-    CorrectorOptions o;
-    o.arctan = ArctanMethod::kStd;
-    return Corrector::create(set, o).value().apply(x, y, 25.0).angle_deg;
-  };
   // Every 8th angle with 8× the information: the same Fisher matrix for a smooth design.
-  return bench::free_design_bound_deg(truth, angles, sigma / std::sqrt(8.0), bench::arc(0.0, 360.0), calibrated);
+  return bench::free_design_bound_deg(truth, angles, sigma / std::sqrt(8.0), bench::arc(0.0, 360.0), bench::calibrated_deg);
 }
 
 // What the gateway makes of a sensor without a store: offsets 0, amplitudes the first sample's radius.
@@ -213,7 +188,7 @@ TEST(calib_rls, RecoversFromAnOffsetStepOnSweepsAndConstantRotation) {
         const double t = static_cast<double>(i) / static_cast<double>(n);
         return sweep ? c + 540.0 * std::sin(2.0 * bench::kPi * (t / 6.0 + phase)) : c + 360.0 * t;
       };
-      RlsConicEstimator est(set_of(calib_params(truth)));
+      RlsConicEstimator est(set_of(bench::sensor_params(truth)));
       Feeder feed(truth, sigma, seed0 + 1 + static_cast<std::uint64_t>(k));
       const auto step_at = static_cast<std::size_t>((3.0 + 3.0 * u(rng)) * static_cast<double>(n));
       feed.run(est, angle, 0, step_at);
@@ -267,7 +242,7 @@ TEST(calib_minmax_scratch, EngagesFromScratch) {
 TEST(calib_minmax, LargePhaseShiftIsNotShrunk) {
   for (double shift : {60.0, -60.0, 30.0}) {
     const bench::Sensor truth = sensor(0.01, -0.01, 1.02, 0.98, shift);
-    SensorParams eol = calib_params(truth);
+    SensorParams eol = bench::sensor_params(truth);
     eol.phase_x_deg += shift > 0 ? 1.0 : -1.0;  // EOL 1° off
     MinMaxOptions o;
     o.blend = 1.0;

@@ -13,6 +13,7 @@
 #include "anglegw/eol/pairing.hpp"
 #include "anglegw/protocol/candump.hpp"
 #include "anglegw/protocol/e2e.hpp"
+#include "bench_calib.hpp"
 #include "independent_bench.hpp"
 
 namespace anglegw::eol::test_bench {
@@ -109,37 +110,10 @@ inline void write_candump(const bench::Log& log, const std::filesystem::path& pa
   ASSERT_TRUE(writer->close());
 }
 
-// The product's calibrated angle (degrees) for a parameter set, as the bound and the error need it.
-inline calib::SensorParams params_of(const bench::Params6& p) {
-  calib::SensorParams s;
-  s.offset_x = p[0];
-  s.offset_y = p[1];
-  s.amplitude_x = p[2];
-  s.amplitude_y = p[3];
-  s.phase_x_deg = p[4];
-  s.phase_y_deg = p[5];
-  return s;
-}
-
-inline double calibrated_deg(const calib::SensorParams& p, double x, double y) {
-  calib::CalibrationSet set;
-  set.points.push_back({25.0, p});
-  set.radius_band = {0.0, 1e9};
-  calib::CorrectorOptions o;
-  o.arctan = calib::ArctanMethod::kStd;
-  auto c = calib::Corrector::create(set, o);
-  return c ? c->apply(x, y, 25.0).angle_deg : 1e9;
-}
-
-// Calibration error of `p` against the truth over `eval` (a compiled corrector, not one per point).
+// Calibration error of `p` against the truth over `eval`.
 inline bench::ArcError error_of(const calib::SensorParams& p, const bench::Sensor& truth,
                                 const std::vector<double>& eval, bool remove_mean = false) {
-  calib::CalibrationSet set;
-  set.points.push_back({25.0, p});
-  set.radius_band = {0.0, 1e9};
-  calib::CorrectorOptions o;
-  o.arctan = calib::ArctanMethod::kStd;
-  auto c = calib::Corrector::create(set, o);
+  auto c = bench::corrector_of(p);
   if (!c) return {1e9, 1e9};
   return bench::arc_error(truth, eval, [&](double x, double y) { return c->apply(x, y, 25.0).angle_deg; },
                           remove_mean);
@@ -148,9 +122,7 @@ inline bench::ArcError error_of(const calib::SensorParams& p, const bench::Senso
 // The Cramér–Rao bound (6-parameter model, reference angles) of exactly these sample angles.
 inline double bound_deg(const bench::Sensor& truth, const std::vector<double>& sample_deg, double sigma,
                         const std::vector<double>& eval, bool remove_constant = false) {
-  return bench::design_bound_deg(
-      truth, sample_deg, sigma, eval,
-      [](const bench::Params6& p, double x, double y) { return calibrated_deg(params_of(p), x, y); }, remove_constant);
+  return bench::design_bound_deg(truth, sample_deg, sigma, eval, bench::calibrated_deg, remove_constant);
 }
 
 // Effective noise of rounded samples: σ² + 1/12.

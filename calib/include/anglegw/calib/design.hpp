@@ -14,6 +14,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
+#include <string_view>
 
 namespace anglegw::calib {
 
@@ -47,6 +49,11 @@ class AngleHistogram {
   mutable bool gap_known_ = false, full_turn_ = false;
   mutable std::size_t gap_first_ = 0, gap_bins_ = 0;  // largest run of empty bins (circular)
 };
+
+// The refusal of a fit whose design factor exceeds max_factor (0: never refused): empty when
+// accepted, else "the <samples> (N distinct angles, X° covered) do not determine the <model>: ...".
+[[nodiscard]] std::string design_refusal(double factor, double max_factor, std::size_t distinct_angles,
+                                         double coverage_deg, std::string_view samples, std::string_view model);
 
 // Bit h set: harmonic order h is part of the model (h = 2..kMaxHarmonicOrder).
 [[nodiscard]] std::uint32_t harmonic_orders_of(const SensorParams& params) noexcept;
