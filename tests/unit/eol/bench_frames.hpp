@@ -11,7 +11,7 @@
 #include "anglegw/calib/apply.hpp"
 #include "anglegw/config/binding.hpp"
 #include "anglegw/eol/pairing.hpp"
-#include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/protocol/e2e.hpp"
 #include "bench_calib.hpp"
 #include "independent_bench.hpp"
@@ -104,7 +104,7 @@ inline EolLog collect(const bench::Log& log) {
 }
 
 inline void write_candump(const bench::Log& log, const std::filesystem::path& path) {
-  auto writer = protocol::CandumpWriter::open(path.string());
+  auto writer = protocol::LogWriter::open(path.string());
   ASSERT_TRUE(writer);
   for (const protocol::Frame& f : frames_of(log)) ASSERT_TRUE(writer->write(f, "can0"));
   ASSERT_TRUE(writer->close());
