@@ -8,20 +8,24 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "anglegw/calib/store.hpp"
 #include "anglegw/eol/calibrate.hpp"
 #include "anglegw/protocol/transport.hpp"
 #include "bench_log_input.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
 
 struct CalibrateFlags {
   std::string method = "nllsq";
-  std::string log, iface, calib, temperature_bins;
+  std::string log, iface, calib, temperature_bins, adc_range;
   BindingFlags binding;
   PairingFlags pairing;
+  LogFlags log_flags;
   double duration_s = 0.0;
   int sensor = 1;
   bool json = false;
@@ -48,15 +52,16 @@ std::vector<double> parse_edges(const std::string& text) {
   return edges;
 }
 
-eol::EolLog capture(const std::string& iface, double duration_s, const protocol::ResolvedRoles& roles) {
+eol::EolLog capture(const std::string& iface, double duration_s, const protocol::ResolvedRoles& roles,
+                    const std::optional<calib::AdcRange>& rails) {
   protocol::TransportOptions options;
   options.interface = iface;
   options.receive_error_frames = false;
   options.deliver_error_frames = false;
   options.receive_buffer_bytes = 1 << 20;
   auto transport = protocol::Transport::open(options);
-  if (!transport) throw CliError(protocol::to_error(transport.error()));
-  eol::EolCollector collector(roles);
+  if (!transport) throw CliError(protocol::to_error(transport.error()).with_context(iface));
+  eol::EolCollector collector(roles, rails);
   std::vector<protocol::Frame> frames(64);
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
   while (true) {
@@ -79,13 +84,14 @@ void calibrate_command(const CalibrateFlags& flags) {
     throw CliError(Error::usage("--iface needs --duration S (seconds to capture)"));
 
   const SensorRoles sensor = resolve_sensor_roles(flags.binding, flags.sensor);
+  const std::optional<calib::AdcRange> rails = adc_range(flags.adc_range);
   eol::EolLog log;
   if (!flags.log.empty()) {
-    auto read = eol::read_eol_log(flags.log, *sensor.roles);
-    if (!read) throw CliError(read.error());
+    auto read = eol::read_eol_log(flags.log, *sensor.roles, log_read_options(flags.log_flags), rails);
+    if (!read) throw cli_error(read.error(), "calibrate");
     log = std::move(read.value());
   } else {
-    log = capture(flags.iface, flags.duration_s, *sensor.roles);
+    log = capture(flags.iface, flags.duration_s, *sensor.roles, rails);
   }
 
   eol::CalibrateOptions options;
@@ -127,11 +133,19 @@ void calibrate_command(const CalibrateFlags& flags) {
       std::printf("store: %s written (%zu temperature set%s)\n", store_path.c_str(), merged->eol.size(),
                   merged->eol.size() == 1 ? "" : "s");
   }
-  if (flags.json) std::printf("%s\n", eol::calibrate_json(result.value()).c_str());
-  else std::fputs(eol::calibrate_table(result.value()).c_str(), stdout);
-  if (log.malformed_lines > 0)
-    std::fprintf(stderr, "anglegw: %s: %llu malformed lines skipped\n", flags.log.c_str(),
-                 static_cast<unsigned long long>(log.malformed_lines));
+  if (flags.json) {
+    auto j = nlohmann::json::parse(eol::calibrate_json(result.value()));
+    j["log_malformed_records"] = log.malformed_lines;
+    j["log_skipped_lines"] = log.skipped_lines;
+    std::printf("%s\n", j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+  } else {
+    std::fputs(eol::calibrate_table(result.value()).c_str(), stdout);
+  }
+  for (const auto& e : log.first_errors) std::fprintf(stderr, "anglegw: calibrate: %s\n", e.c_str());
+  if (log.malformed_lines > 0 || log.skipped_lines > 0)
+    std::fprintf(stderr, "anglegw: calibrate: %s: %llu malformed records skipped, %llu comment/event lines or objects skipped\n",
+                 flags.log.c_str(), static_cast<unsigned long long>(log.malformed_lines),
+                 static_cast<unsigned long long>(log.skipped_lines));
 }
 
 void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
@@ -143,7 +157,8 @@ void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an excepti
       "or merges the result into the calibration store.");
   cmd->add_option("--method", flags->method, "nllsq (default), dft, ellipse or minmax")
       ->check(CLI::IsMember({"nllsq", "dft", "ellipse", "minmax"}));
-  cmd->add_option("--log", flags->log, "candump log of the bench ('-' = stdin)");
+  cmd->add_option("--log", flags->log, "log of the bench: candump, ASC or BLF ('-' = stdin)");
+  add_log_input_options(*cmd, flags->log_flags);
   cmd->add_option("--iface", flags->iface, "capture live from this SocketCAN interface");
   cmd->add_option("--duration", flags->duration_s, "live capture: seconds");
   add_binding_options(*cmd, flags->binding);
@@ -153,6 +168,7 @@ void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an excepti
                   "calibration store to write or merge into (the gateway's --calib; sensor 2 uses <stem>.sensor2<ext>)");
   cmd->add_flag("--json", flags->json, "print the result as one JSON object on one line");
   add_pairing_options(*cmd, flags->pairing);
+  add_adc_range_option(*cmd, flags->adc_range);
   cmd->add_option("--temperature-bins", flags->temperature_bins,
                   "bin edges in °C, comma separated (e.g. 0,60), or auto (default: clustering of plateaus)");
   cmd->add_flag("--no-temperature-split", flags->no_temperature_split, "one set from all samples");

@@ -1,4 +1,4 @@
-// anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a candump log.
+// anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a CAN log.
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -13,6 +13,7 @@
 #include "anglegw/gateway/live.hpp"
 #include "anglegw/gateway/replay.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -23,6 +24,7 @@ struct RunFlags {
   std::vector<int> sensors;
   std::string replay, output = "-";
   bool merge = false;
+  LogFlags log;
   double stats_s = 0.0;
   double duration_s = 0.0;
   bool no_persist = false;
@@ -72,7 +74,7 @@ void setup_logging(const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
-void run_command(const RunFlags& flags, Outcome& outcome) {
+void run_command(const RunFlags& flags) {
   auto config = resolve_config(flags);
   if (!config) throw CliError(config.error());
   const bool replay = !flags.replay.empty();
@@ -91,13 +93,18 @@ void run_command(const RunFlags& flags, Outcome& outcome) {
     options.output_path = flags.output;
     options.iface_out = config->iface_out;
     options.merge = flags.merge;
+    options.read = log_read_options(flags.log);
+    options.write = log_write_options(flags.log);
     auto summary = gateway::run_replay(*gw.value(), options);
-    if (!summary) throw CliError(summary.error());
-    spdlog::info("replay: {} input records, {} output frames, {} malformed lines skipped", summary->input_records,
-                 summary->output_frames, summary->malformed_lines);
+    if (!summary) throw cli_error(summary.error(), "replay");
     for (const auto& error : summary->first_errors) spdlog::warn("{}", error);
+    // Skipped records and lines are never silent: the count goes out at warning level.
+    const auto level = summary->malformed_lines > 0 || summary->skipped_lines > 0 ? spdlog::level::warn : spdlog::level::info;
+    spdlog::log(level, "replay: {}: {}; {} output frames", flags.replay, summary->input_summary, summary->output_frames);
+    if (summary->clamped_outputs > 0)
+      spdlog::warn("replay: {} output frames earlier than the output log's start were written at its start",
+                   summary->clamped_outputs);
     if (flags.stats_s > 0) std::printf("%s\n", gw.value()->stats_json(0).c_str());
-    if (summary->malformed_lines > 0) outcome = ErrorKind::kBadData;
     return;
   }
   gateway::LiveOptions options;
@@ -109,13 +116,13 @@ void run_command(const RunFlags& flags, Outcome& outcome) {
                summary->dropped);
 }
 
-void register_run(CLI::App& app, Outcome& outcome) {
+void register_run(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
   auto flags = std::make_shared<RunFlags>();
   CLI::App* run = app.add_subcommand(
       "run",
       "Run the gateway: sensor frames in, calibrated ANGLE_OUT frames out. With no arguments: the embedded "
       "anglegw.dbc, vcan0 in and out, sensor 1, store ./anglegw-calib.json. With --replay: the same pipeline "
-      "over a candump log, as fast as it can.");
+      "over a CAN log (candump, Vector ASC or BLF), as fast as it can.");
   run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)");
   run->add_option("--dbc", flags->dbc, "DBC file (default: the embedded anglegw.dbc)");
   run->add_option("--iface-in", flags->iface_in, "interface the sensor frames arrive on (default vcan0)");
@@ -127,15 +134,20 @@ void register_run(CLI::App& app, Outcome& outcome) {
       ->check(CLI::IsMember({"event", "cyclic"}));
   run->add_option("--online", flags->online, "online adaptation: rls, minmax or off")
       ->check(CLI::IsMember({"rls", "minmax", "off"}));
-  run->add_option("--replay", flags->replay, "replay this candump log instead of reading a socket ('-' = stdin)");
-  run->add_option("--output", flags->output, "replay: write the output frames to this candump log ('-' = stdout)");
+  run->add_option("--replay", flags->replay,
+                  "replay this log (candump, ASC or BLF, recognised from the content) instead of reading a socket "
+                  "('-' = stdin)");
+  run->add_option("--output", flags->output,
+                  "replay: write the output frames to this log ('-' = stdout; .asc and .blf names write those formats)");
   run->add_flag("--merge", flags->merge, "replay: write the input frames too");
+  add_log_input_options(*run, flags->log);
+  add_log_output_options(*run, flags->log, false);
   run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds");
   run->add_option("--duration", flags->duration_s, "live: stop after S seconds");
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
   run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
-  run->callback([flags, &outcome]() { run_command(*flags, outcome); });
+  run->callback([flags]() { run_command(*flags); });
 }
 
 const CommandRegistration kRegistration{10, &register_run};

@@ -1,6 +1,7 @@
 // anglegw simulate: the sensor ECU (and an EOL bench's reference encoder) in software.
 // The Simulator (sim/) makes the frames; this file reads the flags, sends them to a SocketCAN
-// interface in real time and/or writes them to a candump log as fast as it can, plus the truth CSV.
+// interface in real time and/or writes them to a log (candump, ASC or BLF) as fast as it can, plus
+// the truth CSV.
 
 #include <array>
 #include <cerrno>
@@ -18,10 +19,11 @@
 
 #include "anglegw/config/binding.hpp"
 #include "anglegw/config/gateway_config.hpp"
-#include "anglegw/protocol/candump.hpp"
+#include "anglegw/protocol/log_io.hpp"
 #include "anglegw/sim/realtime.hpp"
 #include "anglegw/sim/simulator.hpp"
 #include "command_registry.hpp"
+#include "log_options.hpp"
 
 namespace anglegw::cli {
 namespace {
@@ -43,6 +45,7 @@ struct SimulateOptions {
   int sensor = 1;
   std::string iface;
   std::string output;
+  LogFlags log_flags;
   std::string log_iface = "vcan0";
   double epoch_s = 0.0;
   std::string truth;
@@ -57,6 +60,7 @@ struct SimulateOptions {
   double dwell_s = 0.0;
   double move_s = 0.0;
   double bench_speed_deg_s = 0.0;
+  std::string ref_departure_frame;
   double noise = 0.0;
   int adc_bits = 16;
   double offset_x = 0.0, offset_y = 0.0, amplitude_x = 0.0, amplitude_y = 0.0, phase_x = 0.0, phase_y = 0.0;
@@ -81,6 +85,7 @@ struct Flags {
   CLI::Option* dwell = nullptr;
   CLI::Option* move = nullptr;
   CLI::Option* bench_speed = nullptr;
+  CLI::Option* ref_departure_frame = nullptr;
   CLI::Option* noise = nullptr;
   CLI::Option* adc_bits = nullptr;
   CLI::Option* offset_x = nullptr;
@@ -134,6 +139,7 @@ SimulatorConfig build_config(const SimulateOptions& o, const Flags& f) {
   if (given(f.dwell)) c.bench.dwell_s = o.dwell_s;
   if (given(f.move)) c.bench.move_s = o.move_s;
   if (given(f.bench_speed)) c.bench.speed_deg_s = o.bench_speed_deg_s;
+  if (given(f.ref_departure_frame)) c.bench.ref_departure_frame = o.ref_departure_frame == "on";
   if (given(f.noise)) c.sensor_model.noise_sigma = o.noise;
   if (given(f.adc_bits)) c.sensor_model.adc_bits = o.adc_bits;
   if (given(f.offset_x)) c.sensor_model.params.offset_x = o.offset_x;
@@ -168,13 +174,9 @@ class Sinks {
     if (!options_.output.empty()) {
       if (options_.log_iface.empty() || options_.log_iface.size() > protocol::kMaxInterfaceNameLength)
         throw CliError(Error::usage("simulate: --log-iface must be 1 to 15 characters"));
-      if (options_.output == "-") {
-        log_.emplace(protocol::CandumpWriter::to_stream(stdout, "<stdout>"));
-      } else {
-        auto w = protocol::CandumpWriter::open(options_.output);
-        if (!w) throw CliError(protocol::to_error(w.error()));
-        log_.emplace(std::move(w).value());
-      }
+      auto w = protocol::LogWriter::open(options_.output, log_write_options(options_.log_flags));
+      if (!w) throw cli_error(w.error(), "simulate");
+      log_.emplace(std::move(w).value());
     }
     if (!options_.truth.empty()) {
       truth_ = std::fopen(options_.truth.c_str(), "w");
@@ -187,7 +189,7 @@ class Sinks {
 
   void record(const SimFrame& f) {
     if (log_) {
-      if (auto r = log_->write(f.frame, options_.log_iface); !r) throw CliError(protocol::to_error(r.error()));
+      if (auto r = log_->write(f.frame, options_.log_iface); !r) throw cli_error(r.error(), "simulate");
     }
     if (truth_ != nullptr && f.kind == sim::SimFrameKind::kSensor) {
       std::array<char, 256> row{};
@@ -199,7 +201,7 @@ class Sinks {
 
   void close() {
     if (log_) {
-      if (auto r = log_->close(); !r) throw CliError(protocol::to_error(r.error()));
+      if (auto r = log_->close(); !r) throw cli_error(r.error(), "simulate");
     }
     if (truth_ != nullptr) {
       const bool failed = std::ferror(truth_) != 0;
@@ -211,7 +213,7 @@ class Sinks {
 
  private:
   const SimulateOptions& options_;
-  std::optional<protocol::CandumpWriter> log_;
+  std::optional<protocol::LogWriter> log_;
   std::FILE* truth_ = nullptr;
 };
 
@@ -238,7 +240,7 @@ config::Binding make_binding(const SimulateOptions& o, const SimulatorConfig& c)
 
 void run_simulate(const SimulateOptions& o, const Flags& f) {
   if (o.iface.empty() && o.output.empty())
-    throw CliError(Error::usage("simulate: give --iface IF (real time) and/or --output FILE (candump log)"));
+    throw CliError(Error::usage("simulate: give --iface IF (real time) and/or --output FILE (log)"));
   SimulatorConfig config = build_config(o, f);
   if (!o.iface.empty() && !given(f.epoch)) config.epoch_ns = sim::realtime_now_ns() / 1000 * 1000;
   if (auto valid = sim::validate(config); !valid) throw CliError(valid.error().with_context("simulate"));
@@ -297,7 +299,7 @@ void register_simulate(CLI::App& app, Outcome& /*outcome: success or an exceptio
   CLI::App* cmd = app.add_subcommand(
       "simulate",
       "Simulate the sensor ECU (SENSOR_RAW) and, with --bench, an EOL bench's reference encoder (REF_ANGLE):\n"
-      "to a SocketCAN interface in real time (--iface) and/or a candump log as fast as possible (--output).\n"
+      "to a SocketCAN interface in real time (--iface) and/or a log (candump, ASC or BLF) as fast as possible (--output).\n"
       "Settings come from --config FILE (TOML, see sim/configs/simulate-*.toml), then the flags.");
   SimulateOptions& o = *options;
   Flags& f = *flags;
@@ -310,7 +312,9 @@ void register_simulate(CLI::App& app, Outcome& /*outcome: success or an exceptio
   f.duration = cmd->add_option("--duration", o.duration_s, "simulated seconds (default 10)");
   f.sensor = cmd->add_option("--sensor", o.sensor, "sensor 1 or 2 (selects SENSOR_RAW/REF_ANGLE or the _2 messages)");
   cmd->add_option("--iface", o.iface, "send to this SocketCAN interface in real time");
-  cmd->add_option("--output", o.output, "write a candump log (-: stdout), as fast as possible");
+  cmd->add_option("--output", o.output,
+                  "write a log (-: stdout), as fast as possible: candump, or ASC/BLF for .asc/.blf names or --output-format");
+  add_log_output_options(*cmd, o.log_flags, true);
   cmd->add_option("--log-iface", o.log_iface, "interface name written in the log (default vcan0)");
   f.epoch = cmd->add_option("--epoch", o.epoch_s,
                             "timestamp of t = 0 in seconds since 1970 (default 1700000000 for logs, now for --iface)")
@@ -327,6 +331,11 @@ void register_simulate(CLI::App& app, Outcome& /*outcome: success or an exceptio
   f.dwell = cmd->add_option("--dwell", o.dwell_s, "stepping bench: rest at each position (s)");
   f.move = cmd->add_option("--move", o.move_s, "stepping bench: move time between positions (s)");
   f.bench_speed = cmd->add_option("--bench-speed", o.bench_speed_deg_s, "continuous bench: speed (deg/s)");
+  f.ref_departure_frame =
+      cmd->add_option("--ref-departure-frame", o.ref_departure_frame,
+                      "stepping bench: on (default) sends REF_ANGLE at once when the table starts moving; off sends "
+                      "only cyclically and on arrival, as many real encoders do")
+          ->check(CLI::IsMember({"on", "off"}));
   f.noise = cmd->add_option("--noise", o.noise, "white noise sigma (counts)");
   f.adc_bits = cmd->add_option("--adc-bits", o.adc_bits, "ADC resolution, 2..16 bits");
   f.offset_x = cmd->add_option("--offset-x", o.offset_x, "X offset (counts)");
