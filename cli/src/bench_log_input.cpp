@@ -12,8 +12,7 @@ namespace anglegw::cli {
 
 void add_binding_options(CLI::App& command, BindingFlags& flags) {
   command.add_option("--config", flags.config,
-                     "gateway configuration whose [gateway] dbc and [[sensor]] role bindings the bench speaks")
-      ->check(CLI::ExistingFile);
+                     "gateway configuration whose [gateway] dbc and [[sensor]] role bindings the bench speaks");
   command.add_option("--dbc", flags.dbc, "DBC file (default: the configuration's, else the embedded anglegw.dbc)");
 }
 
@@ -22,17 +21,17 @@ SensorRoles resolve_sensor_roles(const BindingFlags& flags, int sensor) {
   gateway_config.sensors.front().number = sensor;
   if (!flags.config.empty()) {
     auto loaded = config::load_config(flags.config, gateway_config);
-    if (!loaded) throw CliError(kExitBadData, loaded.error().message);
+    if (!loaded) throw CliError(loaded.error());
     gateway_config = std::move(loaded.value());
   }
   if (!flags.dbc.empty()) gateway_config.dbc_path = flags.dbc;
   auto binding = config::bind(gateway_config);
-  if (!binding) throw CliError(kExitBadData, binding.error());
+  if (!binding) throw CliError(binding.error());
   SensorRoles out;
   out.binding = std::move(binding.value());
   out.roles = out.binding.roles(sensor);
   if (out.roles == nullptr)
-    throw CliError(kExitUsage, flags.config + ": no enabled [[sensor]] with number = " + std::to_string(sensor));
+    throw CliError(Error::usage(flags.config + ": no enabled [[sensor]] with number = " + std::to_string(sensor)));
   return out;
 }
 
@@ -75,10 +74,10 @@ std::optional<calib::AdcRange> adc_range(const std::string& text) {
     range.max = std::stod(text.substr(comma + 1), &used_max);
     if (used_min != comma || used_max != text.size() - comma - 1) throw std::invalid_argument(text);
   } catch (const std::exception&) {
-    throw CliError(kExitUsage, "--adc-range: '" + text + "' is not MIN,MAX (counts)");
+    throw CliError(Error::usage("--adc-range: '" + text + "' is not MIN,MAX (counts)"));
   }
   if (!std::isfinite(range.min) || !std::isfinite(range.max) || !(range.max > range.min))
-    throw CliError(kExitUsage, "--adc-range: MIN must be below MAX, both finite");
+    throw CliError(Error::usage("--adc-range: MIN must be below MAX, both finite"));
   return range;
 }
 

@@ -25,10 +25,10 @@ void refuse_same_file(const std::string& input, const std::string& output) {
   if (input == "-" || output == "-") return;
   std::error_code ec;
   if (std::filesystem::exists(output, ec) && std::filesystem::equivalent(input, output, ec))
-    throw CliError(kExitUsage, "convert: " + output + " is the input file: writing it would destroy what is read");
+    throw CliError(Error::usage("convert: " + output + " is the input file: writing it would destroy what is read"));
 }
 
-void convert_command(const ConvertFlags& flags, int& exit_code) {
+void convert_command(const ConvertFlags& flags) {
   refuse_same_file(flags.input, flags.output);
   auto reader = protocol::LogReader::open(flags.input, log_read_options(flags.log));
   if (!reader) throw cli_error(reader.error(), "convert");
@@ -64,10 +64,9 @@ void convert_command(const ConvertFlags& flags, int& exit_code) {
                  flags.output.c_str(), static_cast<int>(protocol::to_string(writer->format()).size()),
                  protocol::to_string(writer->format()).data(), reader->summary().c_str());
   }
-  exit_code = kExitSuccess;
 }
 
-void register_convert(CLI::App& app, int& exit_code) {
+void register_convert(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
   auto flags = std::make_shared<ConvertFlags>();
   CLI::App* cmd = app.add_subcommand(
       "convert",
@@ -78,7 +77,7 @@ void register_convert(CLI::App& app, int& exit_code) {
   add_log_input_options(*cmd, flags->log);
   add_log_output_options(*cmd, flags->log, false);
   cmd->add_flag("--json", flags->json, "print the counts as one JSON object");
-  cmd->callback([flags, &exit_code]() { convert_command(*flags, exit_code); });
+  cmd->callback([flags]() { convert_command(*flags); });
 }
 
 const CommandRegistration kRegistration{25, &register_convert};

@@ -43,22 +43,22 @@ Database load_or_throw(const std::string& path, const LoadFlags& flags) {
   auto db = load_file(path, {.strict = flags.strict, .lenient_ids = flags.lenient_ids});
   if (!db) {
     const ParseError& e = db.error();
-    throw CliError(e.line == 0 && e.message.rfind("cannot open", 0) == 0 ? kExitIoError : kExitBadData,
-                   "dbc: " + e.to_string());
+    throw CliError(to_error(e).with_context("dbc"));
   }
   return std::move(db).value();
 }
 
 // ---- check ------------------------------------------------------------------------------
-int run_check(const std::vector<std::string>& files, const LoadFlags& flags, bool json) {
-  int code = kExitSuccess;
+Outcome run_check(const std::vector<std::string>& files, const LoadFlags& flags, bool json) {
+  Outcome outcome;
   for (const auto& file : files) {
     auto db = load_file(file, {.strict = flags.strict, .lenient_ids = flags.lenient_ids});
     if (!db) {
       const ParseError& e = db.error();
       std::fprintf(stderr, "anglegw: dbc check: %s\n", e.to_string().c_str());
-      const int c = e.line == 0 && e.message.rfind("cannot open", 0) == 0 ? kExitIoError : kExitBadData;
-      if (code == kExitSuccess || c == kExitBadData) code = c;
+      // Bad data outweighs an unreadable file: the worst finding is the exit code.
+      const ErrorKind kind = to_error(e).kind;
+      if (!outcome || kind == ErrorKind::kBadData) outcome = kind;
       if (json)
         std::printf("%s\n", nlohmann::json{{"file", file}, {"ok", false}, {"error", to_utf8(e.to_string())}}.dump().c_str());
       continue;
@@ -74,7 +74,7 @@ int run_check(const std::vector<std::string>& files, const LoadFlags& flags, boo
                 db->warnings.size());
     for (const auto& d : db->warnings) std::printf("  warning: %s\n", d.to_string().c_str());
   }
-  return code;
+  return outcome;
 }
 
 bool parse_number(const std::string& text, Value& out);
@@ -101,20 +101,20 @@ std::vector<const MessageCodec*> selected_messages(const Codec& codec, const std
       mc = codec.find(static_cast<std::uint32_t>(v.u), false);
       if (mc == nullptr) mc = codec.find(static_cast<std::uint32_t>(v.u), true);
     }
-    if (mc == nullptr) throw CliError(kExitUsage, "dbc decode: no message " + name + " in " + dbc_file);
+    if (mc == nullptr) throw CliError(Error::usage("dbc decode: no message " + name + " in " + dbc_file));
     if (std::find(selected.begin(), selected.end(), mc) == selected.end()) selected.push_back(mc);
   }
   return selected;
 }
 
-int run_decode(const std::string& dbc_file, const std::string& log_file, const LoadFlags& flags,
+Outcome run_decode(const std::string& dbc_file, const std::string& log_file, const LoadFlags& flags,
                const DecodeFlags& decode) {
   const Database db = load_or_throw(dbc_file, flags);
   const Codec codec(db);
   if (decode.format == "csv" && decode.unknown)
-    throw CliError(kExitUsage, "dbc decode: --unknown has no columns in CSV: use it with --format json");
+    throw CliError(Error::usage("dbc decode: --unknown has no columns in CSV: use it with --format json"));
   if (decode.format == "json" && !decode.messages.empty())
-    throw CliError(kExitUsage, "dbc decode: --message selects CSV columns: use it with --format csv");
+    throw CliError(Error::usage("dbc decode: --message selects CSV columns: use it with --format csv"));
   auto output = decode.format == "csv" ? make_csv_output(codec, selected_messages(codec, decode.messages, dbc_file), stdout)
                                        : make_json_output(codec, decode.unknown, stdout);
   auto reader = protocol::LogReader::open(log_file.empty() ? "-" : log_file, log_read_options(decode.log));
@@ -131,7 +131,7 @@ int run_decode(const std::string& dbc_file, const std::string& log_file, const L
   }
   output->finish();
   report_log_counts("dbc decode", *reader);
-  return kExitSuccess;
+  return {};
 }
 
 // ---- encode -----------------------------------------------------------------------------
@@ -172,7 +172,7 @@ struct EncodeFlags {
   bool no_physical_range = false;
 };
 
-int run_encode(const std::string& dbc_file, const std::string& message, const std::vector<std::string>& assignments,
+Outcome run_encode(const std::string& dbc_file, const std::string& message, const std::vector<std::string>& assignments,
                const LoadFlags& flags, const EncodeFlags& eflags) {
   const Database db = load_or_throw(dbc_file, flags);
   const Codec codec(db);
@@ -186,16 +186,16 @@ int run_encode(const std::string& dbc_file, const std::string& message, const st
       if (!mc) mc = codec.find(id, true);
     }
   }
-  if (!mc) throw CliError(kExitUsage, "dbc encode: no message " + message + " in " + dbc_file);
+  if (!mc) throw CliError(Error::usage("dbc encode: no message " + message + " in " + dbc_file));
   const Message& m = mc->message();
   std::vector<EncodeValue> values(mc->signal_count());
   for (const auto& a : assignments) {
     const auto eq = a.find('=');
-    if (eq == std::string::npos || eq == 0) throw CliError(kExitUsage, "dbc encode: expected SIGNAL=VALUE, got '" + a + "'");
+    if (eq == std::string::npos || eq == 0) throw CliError(Error::usage("dbc encode: expected SIGNAL=VALUE, got '" + a + "'"));
     const std::string name = a.substr(0, eq);
     const std::string text = a.substr(eq + 1);
     const std::int32_t idx = m.find_signal(name);
-    if (idx < 0) throw CliError(kExitUsage, "dbc encode: message " + m.name + " has no signal " + name);
+    if (idx < 0) throw CliError(Error::usage("dbc encode: message " + m.name + " has no signal " + name));
     const Signal& s = m.signals[static_cast<std::size_t>(idx)];
     Value v;
     if (parse_number(text, v)) {
@@ -203,13 +203,13 @@ int run_encode(const std::string& dbc_file, const std::string& message, const st
     } else if (auto c = s.choice_value(text)) {
       values[static_cast<std::size_t>(idx)] = EncodeValue::raw(Value::from_int(*c));
     } else {
-      throw CliError(kExitBadData, "dbc encode: '" + text + "' is neither a number nor a choice of " + name);
+      throw CliError(Error::bad_data("dbc encode: '" + text + "' is neither a number nor a choice of " + name));
     }
   }
   EncodeOptions options;
   if (eflags.range == "clamp") options.range = RangePolicy::kClamp;
   else if (eflags.range == "wrap") options.range = RangePolicy::kWrap;
-  else if (eflags.range != "error") throw CliError(kExitUsage, "dbc encode: --range must be error, clamp or wrap");
+  else if (eflags.range != "error") throw CliError(Error::usage("dbc encode: --range must be error, clamp or wrap"));
   options.missing = eflags.fill ? MissingPolicy::kStartValue : MissingPolicy::kError;
   options.check_physical_range = !eflags.no_physical_range;
   protocol::Frame frame;
@@ -217,26 +217,26 @@ int run_encode(const std::string& dbc_file, const std::string& message, const st
   frame.extended = m.extended;
   frame.length = static_cast<std::uint8_t>(m.is_fd ? protocol::fd_length_for(m.length) : std::min<std::uint32_t>(m.length, 8));
   if (m.is_fd) frame.flags = static_cast<std::uint8_t>(protocol::kFlagFd | (m.brs ? protocol::kFlagBrs : 0));
-  if (!m.is_fd && m.length > 8) throw CliError(kExitBadData, "dbc encode: classic message " + m.name + " longer than 8 bytes");
+  if (!m.is_fd && m.length > 8) throw CliError(Error::bad_data("dbc encode: classic message " + m.name + " longer than 8 bytes"));
   const EncodeResult r = mc->encode(values, std::span<std::uint8_t>(frame.data.data(), std::max<std::size_t>(m.length, frame.length)), options);
   if (!r.ok()) {
     const std::string sig = r.signal >= 0 ? m.signals[static_cast<std::size_t>(r.signal)].name : std::string("-");
-    throw CliError(kExitBadData, fmt::format("dbc encode: {}: {}", sig, to_string(r.status)));
+    throw CliError(Error::bad_data(fmt::format("dbc encode: {}: {}", sig, to_string(r.status))));
   }
   std::array<char, protocol::kMaxCandumpLineLength + 1> buf{};
   const std::size_t n = protocol::format_candump_frame(frame, buf);
   std::printf("%.*s\n", static_cast<int>(n), buf.data());
-  return kExitSuccess;
+  return {};
 }
 
 // ---- doc --------------------------------------------------------------------------------
-int run_doc(const std::string& dbc_file, const LoadFlags& flags) {
+Outcome run_doc(const std::string& dbc_file, const LoadFlags& flags) {
   const Database db = load_or_throw(dbc_file, flags);
   std::fputs(markdown_doc(db, std::filesystem::path(dbc_file).filename().string()).c_str(), stdout);
-  return kExitSuccess;
+  return {};
 }
 
-void register_dbc(CLI::App& app, int& exit_code) {
+void register_dbc(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand("dbc", "Check, dump, decode with, encode with and document DBC files");
   cmd->require_subcommand(1);
 
@@ -247,17 +247,16 @@ void register_dbc(CLI::App& app, int& exit_code) {
   check->add_option("FILE", *check_files, "DBC files")->required();
   add_load_flags(check, check_flags);
   check->add_flag("--json", *check_json, "One JSON object per file");
-  check->callback([=, &exit_code] { exit_code = run_check(*check_files, *check_flags, *check_json); });
+  check->callback([=, &outcome] { outcome = run_check(*check_files, *check_flags, *check_json); });
 
   auto dump_flags = std::make_shared<LoadFlags>();
   auto dump_file = std::make_shared<std::string>();
   CLI::App* dump = cmd->add_subcommand("dump", "Print the DBC model as JSON");
   dump->add_option("FILE", *dump_file, "DBC file")->required();
   add_load_flags(dump, dump_flags);
-  dump->callback([=, &exit_code] {
+  dump->callback([=] {
     const Database db = load_or_throw(*dump_file, *dump_flags);
     std::printf("%s\n", dump_json(db).c_str());
-    exit_code = kExitSuccess;
   });
 
   auto dec_flags = std::make_shared<LoadFlags>();
@@ -277,7 +276,7 @@ void register_dbc(CLI::App& app, int& exit_code) {
       ->allow_extra_args(false);
   add_log_input_options(*decode, dec->log);
   add_load_flags(decode, dec_flags);
-  decode->callback([=, &exit_code] { exit_code = run_decode(*dec_file, *dec_log, *dec_flags, *dec); });
+  decode->callback([=, &outcome] { outcome = run_decode(*dec_file, *dec_log, *dec_flags, *dec); });
 
   auto enc_flags = std::make_shared<LoadFlags>();
   auto enc_eflags = std::make_shared<EncodeFlags>();
@@ -292,14 +291,14 @@ void register_dbc(CLI::App& app, int& exit_code) {
   encode->add_flag("--fill", enc_eflags->fill, "Signals not given take GenSigStartValue (else 0) instead of an error");
   encode->add_flag("--no-physical-range", enc_eflags->no_physical_range, "Check only the raw range, not [min|max]");
   add_load_flags(encode, enc_flags);
-  encode->callback([=, &exit_code] { exit_code = run_encode(*enc_file, *enc_message, *enc_values, *enc_flags, *enc_eflags); });
+  encode->callback([=, &outcome] { outcome = run_encode(*enc_file, *enc_message, *enc_values, *enc_flags, *enc_eflags); });
 
   auto doc_flags = std::make_shared<LoadFlags>();
   auto doc_file = std::make_shared<std::string>();
   CLI::App* doc = cmd->add_subcommand("doc", "Print the database as Markdown (a table per message)");
   doc->add_option("FILE", *doc_file, "DBC file")->required();
   add_load_flags(doc, doc_flags);
-  doc->callback([=, &exit_code] { exit_code = run_doc(*doc_file, *doc_flags); });
+  doc->callback([=, &outcome] { outcome = run_doc(*doc_file, *doc_flags); });
 }
 
 const CommandRegistration registration(20, &register_dbc);

@@ -1,11 +1,8 @@
 // anglegw run: the gateway daemon (live on SocketCAN) or its offline replay over a CAN log.
 
-#include <pthread.h>
-
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include <csignal>
 #include <memory>
 #include <optional>
 #include <string>
@@ -34,11 +31,11 @@ struct RunFlags {
 };
 
 // Embedded defaults, then the file, then the flags (two passes, so SIGHUP re-applies the flags).
-Result<config::GatewayConfig, std::string> resolve_config(const RunFlags& flags) {
+Result<config::GatewayConfig, Error> resolve_config(const RunFlags& flags) {
   config::GatewayConfig config;
   if (!flags.config_path.empty()) {
     auto loaded = config::load_config(flags.config_path, config);
-    if (!loaded) return unexpected(loaded.error().message);
+    if (!loaded) return unexpected(loaded.error());
     config = loaded.value();
   }
   if (flags.dbc) config.dbc_path = *flags.dbc;
@@ -77,28 +74,18 @@ void setup_logging(const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
-void run_command(const RunFlags& flags, int& exit_code) {
+void run_command(const RunFlags& flags) {
   auto config = resolve_config(flags);
-  if (!config) throw CliError(kExitBadData, config.error());
+  if (!config) throw CliError(config.error());
   const bool replay = !flags.replay.empty();
   if (spdlog::get("anglegw") == nullptr) setup_logging(config->log_level);
-  if (!replay) {
-    // Block the signals before any thread starts, so the store writer never takes SIGTERM and
-    // the event loop's signalfd sees them all.
-    sigset_t signals;
-    sigemptyset(&signals);
-    sigaddset(&signals, SIGTERM);
-    sigaddset(&signals, SIGINT);
-    sigaddset(&signals, SIGHUP);
-    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  }
   auto log = [](const std::string& message, bool error) {
     if (error) spdlog::warn("{}", message);
     else spdlog::info("{}", message);
   };
   // Replays never write the store unless asked (a bench's store must not change by analysis).
   auto gw = gateway::Gateway::create(config.value(), log, !flags.no_persist && !replay);
-  if (!gw) throw CliError(kExitBadData, gw.error());
+  if (!gw) throw CliError(gw.error());
 
   if (replay) {
     gateway::ReplayOptions options;
@@ -118,29 +105,25 @@ void run_command(const RunFlags& flags, int& exit_code) {
       spdlog::warn("replay: {} output frames earlier than the output log's start were written at its start",
                    summary->clamped_outputs);
     if (flags.stats_s > 0) std::printf("%s\n", gw.value()->stats_json(0).c_str());
-    exit_code = kExitSuccess;
     return;
   }
   gateway::LiveOptions options;
-  options.stats_interval_s = config->stats_interval_s;
   options.duration_s = flags.duration_s;
   options.reload_config = [flags]() { return resolve_config(flags); };
   auto summary = gateway::run_live(*gw.value(), options);
-  if (!summary) throw CliError(kExitIoError, summary.error());
+  if (!summary) throw CliError(summary.error());
   spdlog::info("stopped: {} frames received, {} sent, {} dropped", summary->received, summary->sent,
                summary->dropped);
-  exit_code = kExitSuccess;
 }
 
-void register_run(CLI::App& app, int& exit_code) {
+void register_run(CLI::App& app, Outcome& /*outcome: success or an exception*/) {
   auto flags = std::make_shared<RunFlags>();
   CLI::App* run = app.add_subcommand(
       "run",
       "Run the gateway: sensor frames in, calibrated ANGLE_OUT frames out. With no arguments: the embedded "
       "anglegw.dbc, vcan0 in and out, sensor 1, store ./anglegw-calib.json. With --replay: the same pipeline "
       "over a CAN log (candump, Vector ASC or BLF), as fast as it can.");
-  run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)")
-      ->check(CLI::ExistingFile);
+  run->add_option("--config", flags->config_path, "TOML configuration (configs/gateway.toml documents every key)");
   run->add_option("--dbc", flags->dbc, "DBC file (default: the embedded anglegw.dbc)");
   run->add_option("--iface-in", flags->iface_in, "interface the sensor frames arrive on (default vcan0)");
   run->add_option("--iface-out", flags->iface_out, "interface the gateway sends on (default vcan0)");
@@ -164,7 +147,7 @@ void register_run(CLI::App& app, int& exit_code) {
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
   run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
-  run->callback([flags, &exit_code]() { run_command(*flags, exit_code); });
+  run->callback([flags]() { run_command(*flags); });
 }
 
 const CommandRegistration kRegistration{10, &register_run};

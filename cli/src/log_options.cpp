@@ -22,7 +22,7 @@ std::optional<protocol::LogFormat> format_of(const std::string& name) {
 
 protocol::ChannelMap channel_map_of(const LogFlags& flags) {
   auto map = protocol::ChannelMap::parse(flags.channel_map);
-  if (!map) throw CliError(kExitUsage, "--channel-map: " + map.error().message);
+  if (!map) throw CliError(Error::usage("--channel-map: " + map.error().message));
   return std::move(map).value();
 }
 
@@ -60,7 +60,7 @@ protocol::LogWriteOptions log_write_options(const LogFlags& flags) {
 }
 
 CliError cli_error(const Error& error, const std::string& context) {
-  return CliError(static_cast<ExitCode>(exit_code(error.kind)), context.empty() ? error.message : context + ": " + error.message);
+  return CliError(context.empty() ? error : error.with_context(context));
 }
 
 void report_log_counts(const std::string& what, const protocol::LogReader& reader) {

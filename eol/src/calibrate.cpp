@@ -107,7 +107,7 @@ const CalibrationSetResult& CalibrateResult::primary() const {
   return sets.at(best);
 }
 
-Result<CalibrateResult, std::string> calibrate(const EolLog& log, const CalibrateOptions& options) {
+Result<CalibrateResult, Error> calibrate(const EolLog& log, const CalibrateOptions& options) {
   CalibrateResult result;
   result.method = options.method;
   result.rejected_e2e = log.rejected_e2e;
@@ -116,7 +116,7 @@ Result<CalibrateResult, std::string> calibrate(const EolLog& log, const Calibrat
   result.rejected_saturated = log.saturated;
   result.log_samples = log.samples.size();
   result.has_reference = !log.references.empty();
-  if (log.samples.empty()) return unexpected(std::string("no valid SENSOR_RAW sample in the log"));
+  if (log.samples.empty()) return unexpected(Error::bad_data(std::string("no valid SENSOR_RAW sample in the log")));
 
   const detail::TimeOrdered ordered(log);
   const std::span<const RawSample> samples = ordered.samples();
@@ -127,13 +127,13 @@ Result<CalibrateResult, std::string> calibrate(const EolLog& log, const Calibrat
   const bool reference = needs_reference(options.method);
   if (reference) {
     if (!result.has_reference)
-      return unexpected(std::string(to_string(options.method)) +
+      return unexpected(Error::bad_data(std::string(to_string(options.method)) +
                         " needs reference angles (REF_ANGLE frames) and the log has none: use --method ellipse or "
-                        "minmax, or log the bench encoder");
+                        "minmax, or log the bench encoder"));
     if (result.paired == 0)
-      return unexpected("no sample could be paired with a reference angle (" + std::to_string(log.references.size()) +
+      return unexpected(Error::bad_data("no sample could be paired with a reference angle (" + std::to_string(log.references.size()) +
                         " REF_ANGLE frames, " + to_string(result.bench) +
-                        " bench): check --pairing-window / --ref-latency and that the encoder is logged");
+                        " bench): check --pairing-window / --ref-latency and that the encoder is logged"));
   }
   // What the fits may use: not at a rail, not in a stepping position that had a sample at a rail,
   // paired when the method needs a reference.
@@ -204,14 +204,14 @@ Result<CalibrateResult, std::string> calibrate(const EolLog& log, const Calibrat
       continue;
     }
     auto set = detail::fit_set(std::move(bench), options, context);
-    if (!set) return unexpected("set at " + fmt("%.1f °C", t0) + " (" + std::to_string(n) + " samples): " + set.error());
+    if (!set) return unexpected(Error::bad_data("set at " + fmt("%.1f °C", t0) + " (" + std::to_string(n) + " samples): " + set.error()));
     result.rejected_radius += set->rejected_radius;
     result.sets.push_back(std::move(set.value()));
   }
-  if (result.sets.empty()) return unexpected(std::string("no temperature group has enough samples"));
+  if (result.sets.empty()) return unexpected(Error::bad_data(std::string("no temperature group has enough samples")));
   if (result.sets.size() > calib::kMaxTemperaturePoints)
-    return unexpected("the log gives " + std::to_string(result.sets.size()) + " temperature sets, at most " +
-                      std::to_string(calib::kMaxTemperaturePoints) + " are stored: use --temperature-bins");
+    return unexpected(Error::bad_data("the log gives " + std::to_string(result.sets.size()) + " temperature sets, at most " +
+                      std::to_string(calib::kMaxTemperaturePoints) + " are stored: use --temperature-bins"));
   std::sort(result.sets.begin(), result.sets.end(),
             [](const CalibrationSetResult& a, const CalibrationSetResult& b) { return a.temperature_c < b.temperature_c; });
   return result;

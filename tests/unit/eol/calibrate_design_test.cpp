@@ -24,7 +24,7 @@ using test_bench::log_of;
 using test_bench::sigma_eff;
 using test_bench::truth_angles;
 
-Result<CalibrateResult, std::string> run(const EolLog& log, CalibMethod method, int harmonics = -1) {
+Result<CalibrateResult, Error> run(const EolLog& log, CalibMethod method, int harmonics = -1) {
   CalibrateOptions o;
   o.method = method;
   o.harmonic_order = harmonics;
@@ -121,9 +121,9 @@ TEST(CalibrateDesign, FewDistinctAnglesAreRefusedByEveryMethodThatCannotDetermin
       if (!ok) {
         ASSERT_FALSE(r) << "accepted: Ox " << r->primary().params.offset_x << " Δφ "
                         << r->primary().params.phase_shift_deg();
-        std::printf("  %s refused: %s\n", to_string(m), r.error().c_str());
+        std::printf("  %s refused: %s\n", to_string(m), r.error().message.c_str());
         if (c.angles.size() < 8) {
-          EXPECT_NE(r.error().find("distinct angles"), std::string::npos) << r.error();
+          EXPECT_NE(r.error().message.find("distinct angles"), std::string::npos) << r.error();
         }
         continue;
       }

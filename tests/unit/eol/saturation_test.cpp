@@ -86,7 +86,7 @@ TEST(EolSaturation, SamplesAtTheRailsAreCountedAndNotUsed) {
     o.method = CalibMethod::kMinMax;
     auto r = calibrate(log, o);
     ASSERT_FALSE(r) << "minmax accepted Ox " << r->primary().params.offset_x;
-    EXPECT_NE(r.error().find("rail"), std::string::npos) << r.error();
+    EXPECT_NE(r.error().message.find("rail"), std::string::npos) << r.error();
   }
   // A stepping bench for dft.
   bench::Encoder enc;
@@ -97,8 +97,8 @@ TEST(EolSaturation, SamplesAtTheRailsAreCountedAndNotUsed) {
   auto d = calibrate(step_log, o);
   // 4 of the 72 positions are at the rail: the DFT says they are missing rather than fitting clipped values.
   ASSERT_FALSE(d);
-  std::printf("[rails] dft: %s\n", d.error().c_str());
-  EXPECT_NE(d.error().find("rail"), std::string::npos) << d.error();
+  std::printf("[rails] dft: %s\n", d.error().message.c_str());
+  EXPECT_NE(d.error().message.find("rail"), std::string::npos) << d.error();
   o.method = CalibMethod::kNllsq;
   auto n = calibrate(step_log, o);
   ASSERT_TRUE(n) << n.error();

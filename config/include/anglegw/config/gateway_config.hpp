@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 
 namespace anglegw::config {
@@ -25,6 +26,9 @@ enum class TurnUnknownPolicy : std::uint8_t {
   kHold,   // stay unknown until SET_ZERO
   kReset,  // start again at turn 0, as on a first start (flagged once with TURN_UNKNOWN)
 };
+
+// Sensors a gateway serves at most (numbers 1 and 2; the shipped DBC has messages for both).
+inline constexpr int kMaxSensors = 2;
 
 struct SensorConfig {
   int number = 1;  // 1 or 2: selects the shipped DBC's message names (suffix _2 for sensor 2)
@@ -67,14 +71,15 @@ struct GatewayConfig {
   bool strict_dbc = false;
 };
 
-struct ConfigError {
-  std::string message;  // "file:line:col: message" where the TOML parser says where
-};
+// Every value of a sensor's configuration within its key's range (the ranges of
+// docs/configuration.md); the error names the sensor and the key. The TOML reader checks the same
+// ranges with file:line:col; this is for configurations made otherwise (flags, code).
+[[nodiscard]] Result<void, Error> validate(const SensorConfig& sensor);
 
-// Parses a TOML file on top of `base` (keys not in the file keep base's values).
-[[nodiscard]] Result<GatewayConfig, ConfigError> load_config(const std::filesystem::path& path,
-                                                             const GatewayConfig& base = {});
-[[nodiscard]] Result<GatewayConfig, ConfigError> parse_config(std::string_view text, std::string_view name,
-                                                              const GatewayConfig& base = {});
+// Parses a TOML file on top of `base` (keys not in the file keep base's values). Errors: kIo when
+// the file cannot be read, else kBadData with "file:line:col: message".
+[[nodiscard]] Result<GatewayConfig, Error> load_config(const std::filesystem::path& path, const GatewayConfig& base = {});
+[[nodiscard]] Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_view name,
+                                                        const GatewayConfig& base = {});
 
 }  // namespace anglegw::config

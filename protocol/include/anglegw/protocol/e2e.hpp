@@ -36,6 +36,7 @@
 #include <string>
 #include <string_view>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/frame.hpp"
 
@@ -106,7 +107,7 @@ struct E2eConfig {
 // Start-up check of a configuration: fields inside the length, checksum width fits the
 // algorithm (8 bits for the CRC and XOR ones, a nibble for kHyundaiSas11), counter 1-8 bits,
 // no overlap of checksum and counter, max_delta within the counter's range, custom set when used.
-[[nodiscard]] Result<void, std::string> validate(const E2eConfig& config);
+[[nodiscard]] Result<void, Error> validate(const E2eConfig& config);
 
 // The function-table entry of an algorithm (nullptr for kNone, config.custom for kCustom).
 [[nodiscard]] ChecksumFunction checksum_function(const E2eConfig& config) noexcept;
@@ -173,6 +174,15 @@ class E2eChecker {
 
   // Forget the counter history: the next accepted frame is kInitial. Counters are kept.
   void reset() noexcept { has_last_ = false; }
+  // A checker built from a new configuration (a reload) continues `previous`: its counts, and its
+  // counter history when both read the same counter field (else the next frame is kInitial).
+  void adopt_history(const E2eChecker& previous) noexcept {
+    counters_ = previous.counters_;
+    const bool same_counter = previous.config_.counter == config_.counter;
+    has_last_ = previous.has_last_ && same_counter;
+    last_counter_ = previous.last_counter_;
+    last_timestamp_ns_ = previous.last_timestamp_ns_;
+  }
   void clear_counters() noexcept { counters_ = {}; }
 
   [[nodiscard]] const E2eCounters& counters() const noexcept { return counters_; }
@@ -229,6 +239,7 @@ class InputErrorHold {
   }
   void clear() noexcept { armed_ = false; }
   [[nodiscard]] std::int64_t hold_ns() const noexcept { return hold_ns_; }
+  void set_hold_ns(std::int64_t hold_ns) noexcept { hold_ns_ = hold_ns; }
 
  private:
   std::int64_t hold_ns_;

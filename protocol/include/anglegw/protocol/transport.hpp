@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/protocol/bus_state.hpp"
 #include "anglegw/protocol/can_filter.hpp"
@@ -58,6 +59,9 @@ struct TransportError {
   int errno_value = 0;       // 0 when not from a system call
   std::string message;       // "vcan0: bind: No such device" (built on error paths only)
 };
+// The project's error: kUsage for bad options (an invalid interface name), kBadData for a frame
+// that cannot be sent, kIo for what the system refused.
+[[nodiscard]] Error to_error(const TransportError& error);
 
 enum class LinkState : std::uint8_t {
   kUp,
@@ -91,7 +95,7 @@ struct TransportCounters {
   std::uint64_t received = 0;         // frames returned (including error frames)
   std::uint64_t sent = 0;             // frames the kernel accepted
   std::uint64_t send_dropped = 0;     // frames given up after the retry budget or while link not up
-  std::uint64_t send_retries = 0;     // ENOBUFS/EAGAIN waits
+  std::uint64_t send_retries = 0;     // ENOBUFS/EAGAIN: waits (send_batch) or refusals to send again later
   std::uint64_t kernel_dropped = 0;   // receive-queue overflows reported by SO_RXQ_OVFL (all sockets opened)
   std::uint64_t error_frames = 0;     // error frames received
   std::uint64_t link_transitions = 0; // link state changes
@@ -124,6 +128,12 @@ class Transport {
   // link is not up. Frames are validated first; an invalid one fails the call with nothing sent.
   [[nodiscard]] Result<std::size_t, TransportError> send_batch(std::span<const Frame> frames);
   [[nodiscard]] Result<std::size_t, TransportError> send(const Frame& frame) { return send_batch({&frame, 1}); }
+  // For an event loop: sends what the kernel takes now and never waits. Returns how many were
+  // accepted; on ENOBUFS/EAGAIN the rest stay the caller's (not counted), to send later. While the
+  // link is not up they are dropped and counted, as by send_batch() (link_state() says so).
+  [[nodiscard]] Result<std::size_t, TransportError> send_without_waiting(std::span<const Frame> frames);
+  // Replaces the receive filters (TransportOptions::filters), now and for every reopen.
+  [[nodiscard]] Result<void, TransportError> set_filters(std::vector<CanFilter> filters);
 
   // Re-checks the link now (also done inside receive_batch when fd() signals); returns the state.
   LinkState poll_link();
