@@ -49,12 +49,26 @@ const IntKey kIntKeys[] = {
     {"counter_max_delta", &SensorConfig::counter_max_delta, Range::closed(1, 14)},
 };
 constexpr std::string_view kRadiusOrder = "radius_min must be below radius_max";
+constexpr Range kAdcCounts = Range::closed(-1e9, 1e9);
+constexpr std::string_view kAdcPair = "adc_min and adc_max go together, adc_min below adc_max";
+
+bool adc_pair_ok(const SensorConfig& sensor) {
+  if (sensor.adc_min.has_value() != sensor.adc_max.has_value()) return false;
+  return !sensor.adc_min || *sensor.adc_min < *sensor.adc_max;
+}
+
+void read_optional(TomlReader& reader, const toml::table& table, std::string_view key, std::optional<double>& out) {
+  if (!table.contains(key)) return;
+  double value = 0.0;
+  reader.read(table, key, value, kAdcCounts);
+  out = value;
+}
 
 void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sensor) {
   reader.check_keys(table, "sensor",
                     {"number", "enabled", "roles", "e2e", "mode", "cycle_ms", "stale_timeout_cycles",
                      "input_cycle_ms", "rate_window_ms", "max_rate_deg_s", "step_tolerance_deg", "stuck_frames",
-                     "radius_min", "radius_max", "default_temperature_c", "online", "online_persist_interval_s",
+                     "radius_min", "radius_max", "adc_min", "adc_max", "default_temperature_c", "online", "online_persist_interval_s",
                      "commands_enabled", "set_zero_max_rate_deg_s", "input_error_hold_ms", "counter_max_delta",
                      "turn_unknown_policy", "status_cycle_ms", "params_cycle_ms"});
   for (const IntKey& key : kIntKeys) reader.read(table, key.name, sensor.*key.member, key.range);
@@ -69,6 +83,9 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
   reader.read_enum(table, "turn_unknown_policy", sensor.turn_unknown_policy,
                    {{"hold", TurnUnknownPolicy::kHold}, {"reset", TurnUnknownPolicy::kReset}});
   if (!(sensor.radius_min < sensor.radius_max)) reader.fail(table, kRadiusOrder);
+  read_optional(reader, table, "adc_min", sensor.adc_min);
+  read_optional(reader, table, "adc_max", sensor.adc_max);
+  if (!adc_pair_ok(sensor)) reader.fail(table, kAdcPair);
 }
 
 constexpr Range kStatsInterval = Range::closed(0, 86'400);
@@ -118,6 +135,12 @@ Result<void, Error> validate(const SensorConfig& sensor) {
   if (!(sensor.radius_min < sensor.radius_max)) {
     return unexpected(Error::bad_data(fmt::format("sensor {}: {}", sensor.number, kRadiusOrder)));
   }
+  for (const auto& bound : {sensor.adc_min, sensor.adc_max}) {
+    if (bound && (!std::isfinite(*bound) || !kAdcCounts.contains(*bound)))
+      return unexpected(Error::bad_data(fmt::format("sensor {}: adc_min and adc_max must be {}", sensor.number,
+                                                    kAdcCounts.describe())));
+  }
+  if (!adc_pair_ok(sensor)) return unexpected(Error::bad_data(fmt::format("sensor {}: {}", sensor.number, kAdcPair)));
   return {};
 }
 

@@ -27,7 +27,8 @@ Result<CalibrationState, Error> CalibrationState::create(const std::optional<cal
     state.has_eol_ = !stored->eol.empty();
   }
   state.stored_.sensor_id = std::to_string(config.number);
-  state.base_.radius_band = band_of(config);
+  state.band_ = band_of(config);
+  state.base_.radius_band = state.band_;
   if (!state.has_eol_) return state;
   state.base_ = stored->to_set();
   state.base_.zero_offset_deg = 0.0;  // the zero is applied after unwrapping (multi-turn)
@@ -42,17 +43,28 @@ Result<CalibrationState, Error> CalibrationState::create(const std::optional<cal
 void CalibrationState::start_estimator() {
   rls_.reset();
   minmax_.reset();
-  if (method_ == config::OnlineMethod::kRls) rls_.emplace(base_);
-  if (method_ == config::OnlineMethod::kMinMax) minmax_.emplace(base_);
+  // Without an EOL set the base is only a guess (offsets 0, the first sample's radius): the
+  // estimators then engage from any sensor the model allows instead of judging against the guess.
+  if (method_ == config::OnlineMethod::kRls) {
+    calib::RlsOptions options;
+    options.from_scratch = !has_eol_;
+    rls_.emplace(base_, options);
+  }
+  if (method_ == config::OnlineMethod::kMinMax) {
+    calib::MinMaxOptions options;
+    options.from_scratch = !has_eol_;
+    minmax_.emplace(base_, options);
+  }
 }
 
 void CalibrationState::reconfigure(const config::SensorConfig& config) {
   const calib::RadiusBand band = band_of(config);
   // The estimators judge samples by the band too: a new band or method starts them again.
-  const bool restart = config.online != method_ || band.min != base_.radius_band.min || band.max != base_.radius_band.max;
-  base_.radius_band = band;
+  const bool restart = config.online != method_ || band.min != band_.min || band.max != band_.max;
+  band_ = band;
   method_ = config.online;
-  if (corrector_) corrector_->set_radius_band(band);
+  if (has_eol_) base_.radius_band = band;
+  if (corrector_ && (has_eol_ || online_valid())) corrector_->set_radius_band(band);
   if (restart && corrector_) start_estimator();
 }
 
@@ -69,7 +81,10 @@ bool CalibrationState::normalise_first_sample(double x, double y, double tempera
   point.params.amplitude_x = radius;
   point.params.amplitude_y = radius;
   set.points.push_back(point);  // once, at the first frame of an uncalibrated sensor
-  set.radius_band = base_.radius_band;
+  // The guess cannot judge signal quality: until the first accepted estimate every sample whose
+  // origin lies inside the ellipse (offsets below the amplitude: the raw angle still winds once per
+  // turn) is used for the turn and fed to the estimator, though not published as valid.
+  set.radius_band = kGuessBand;
   auto corrector = calib::Corrector::create(set);
   if (!corrector) return false;
   corrector_.emplace(std::move(corrector.value()));
@@ -93,6 +108,7 @@ bool CalibrationState::feed_estimator(double x, double y, double temperature_c) 
   }
   if (!update.updated || !state->valid) return false;
   corrector_->set_online(*state);
+  if (!has_eol_) corrector_->set_radius_band(band_);  // calibrated now: the band judges
   quality_ = update.quality;
   return true;
 }
@@ -100,6 +116,7 @@ bool CalibrationState::feed_estimator(double x, double y, double temperature_c) 
 bool CalibrationState::reset_online() {
   if (!corrector_) return false;
   corrector_->set_online(calib::OnlineState{});
+  if (!has_eol_) corrector_->set_radius_band(kGuessBand);  // back to the guess
   if (has_eol_) {
     base_.online = {};
     start_estimator();  // fresh estimators from the EOL set

@@ -266,6 +266,7 @@ std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* lin
                        {"step_faults", c.step_faults},
                        {"status_faults", c.status_faults},
                        {"stuck_faults", c.stuck_faults},
+                       {"input_saturated", c.input_saturated},
                        {"input_timeouts", c.input_timeouts},
                        {"saturated", c.saturated},
                        {"commands", c.commands},

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "anglegw/protocol/signal_range.hpp"
+
 namespace anglegw::gateway {
 
 using protocol::MessageSlot;
@@ -29,6 +31,16 @@ std::int64_t period_ns(double configured_ms, const protocol::BoundMessage* messa
 }
 
 std::int64_t ms_to_ns(double ms) { return static_cast<std::int64_t>(ms * 1e6); }
+
+// The rails: the configured ADC range, else each raw signal's DBC range (int16 when unknown).
+calib::RailDetector rails_of(const config::SensorConfig& config, const protocol::ResolvedRoles& roles) {
+  if (config.adc_min && config.adc_max) return calib::RailDetector(calib::AdcRange{*config.adc_min, *config.adc_max});
+  const auto range = [&](Role role) {
+    const auto r = protocol::readable_range(roles, role);
+    return r ? calib::AdcRange{r->min, r->max} : calib::AdcRange{};
+  };
+  return calib::RailDetector(range(Role::kRawX), range(Role::kRawY));
+}
 
 }  // namespace
 
@@ -73,6 +85,7 @@ Result<SensorPipeline, Error> SensorPipeline::create(const config::SensorConfig&
 void SensorPipeline::apply_configuration() {
   RuntimeState& state = state_;
   state.angle.tracker.set_policy(config_.turn_unknown_policy);
+  state.plausibility.set_rails(rails_of(config_, *roles_));
   state.angle.shaft_rate.set_window_ns(ms_to_ns(config_.rate_window_ms));
   state.input_error.set_hold_ns(ms_to_ns(config_.input_error_hold_ms));
   if (!state.temperature_from_input) state.temperature_c = config_.default_temperature_c;
@@ -183,6 +196,7 @@ void SensorPipeline::count_fault(SampleFault fault) noexcept {
   switch (fault) {
     case SampleFault::kStuck: ++c.stuck_faults; break;
     case SampleFault::kStatus: ++c.status_faults; break;
+    case SampleFault::kSaturated: ++c.input_saturated; break;
     case SampleFault::kRadius: ++c.radius_faults; break;
     case SampleFault::kStep: ++c.step_faults; break;
     case SampleFault::kMissing:
@@ -203,6 +217,12 @@ inline bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, 
       s.plausibility.check_inputs(has_x, has_y, sample.x, sample.y, has_status, status, config_.stuck_frames);
   if (fault == SampleFault::kNone) {
     if (s.calibration.ensure(sample.x, sample.y, s.temperature_c)) {
+      // Uncalibrated, the radius band judges against a guess: the estimator needs every live sample
+      // off the rails to cover the turn (those outside the band are not published all the same).
+      if (!s.calibration.calibrated()) {
+        sample.estimator_fed = true;
+        adapt(sample);
+      }
       sample.angle = s.calibration.apply(sample.x, sample.y, s.temperature_c);
     }
     if (!sample.angle.ok()) fault = SampleFault::kRadius;
@@ -222,7 +242,11 @@ inline bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, 
   sample.gap_beyond_half_turn = gap_s * config_.max_rate_deg_s > 180.0;
   const bool long_gap = !a.have_valid || sample.gap_beyond_half_turn;
   if (a.have_valid && long_gap) s.angle.tracker.mark_gap();
-  if (!long_gap && !Plausibility::step_plausible(sample.angle.angle_deg, a.last_single_deg, gap_s,
+  // The first accepted estimate of an uncalibrated sensor moves its angle at once (the raw atan2's
+  // error, under 180°): that step is the calibration's, not the shaft's.
+  const bool calibration_step = a.calibration_engaged;
+  s.angle.calibration_engaged = false;
+  if (!long_gap && !calibration_step && !Plausibility::step_plausible(sample.angle.angle_deg, a.last_single_deg, gap_s,
                                                  config_.max_rate_deg_s, config_.step_tolerance_deg)) {
     count_fault(SampleFault::kStep);
     return false;
@@ -234,11 +258,7 @@ inline void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns
   RuntimeState& s = state_;
   AngleState& a = s.angle;
   const double single_deg = sample.angle.angle_deg;
-  if (s.calibration.adapt(sample.x, sample.y, s.temperature_c)) {
-    ++s.counters.online_updates;
-    s.params_changed = true;
-    mark_persist(false);
-  }
+  if (!sample.estimator_fed) adapt(sample);
   const TurnTracker::Update turn = a.tracker.update(single_deg);
   // The shaft's rate, from the single-turn angle unwrapped frame to frame: it runs whether the turn
   // is known or not, and zero changes and turn re-bases do not move it. A gap too long to unwrap
@@ -266,6 +286,17 @@ inline void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns
     mark_persist(true);
   }
   ++s.counters.used;
+}
+
+inline void SensorPipeline::adapt(const Sample& sample) noexcept {
+  RuntimeState& s = state_;
+  const bool was_calibrated = s.calibration.calibrated();
+  if (s.calibration.adapt(sample.x, sample.y, s.temperature_c)) {
+    if (!was_calibrated) s.angle.calibration_engaged = true;
+    ++s.counters.online_updates;
+    s.params_changed = true;
+    mark_persist(false);
+  }
 }
 
 bool SensorPipeline::stale(std::int64_t now_ns) const noexcept {
@@ -299,7 +330,9 @@ bool SensorPipeline::build_angle(std::int64_t time_ns, std::int64_t now_ns, prot
   const bool stale_now = s.schedule.period_ns(CyclicStream::kAngle) > 0 && stale(now_ns);
   const bool turn_unknown = a.tracker.turn_unknown() || a.turn_reset_unpublished;
   a.turn_reset_unpublished = false;
-  bool valid = a.have_valid && a.last_sample_valid && !turn_unknown && !stale_now;
+  // Not calibrated (no EOL set, no accepted online estimate yet): the raw atan2 may be degrees off.
+  const bool calibrated = s.calibration.calibrated();
+  bool valid = a.have_valid && a.last_sample_valid && !turn_unknown && !stale_now && calibrated;
   const auto payload = frame.payload();
   protocol::ResolvedRoles::FrameWriter writer(*roles_, MessageSlot::kAngleOut, payload);
   a.angle_saturated =
@@ -310,7 +343,7 @@ bool SensorPipeline::build_angle(std::int64_t time_ns, std::int64_t now_ns, prot
   }
   writer.write(Role::kAngleRate, a.have_valid && valid ? a.last_rate_deg_s : 0.0);
   writer.write(Role::kAngleValid, valid);
-  writer.write(Role::kCalibrated, s.calibration.calibrated());
+  writer.write(Role::kCalibrated, calibrated);
   writer.write(Role::kOnlineActive, s.calibration.online_active());
   writer.write(Role::kSignalFault, a.signal_fault);
   writer.write(Role::kInputStale, stale_now);
@@ -450,6 +483,7 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
   report.dropped = s.counters.dropped;
   report.signal_faults = s.counters.signal_faults;
   report.input_timeouts = s.counters.input_timeouts;
+  report.input_saturated = s.counters.input_saturated;
   report.input_e2e = input_e2e_counters();
   report.uptime_s = (now_ns - s.schedule.start_ns()) / 1'000'000'000;
   protocol::Frame frame;
@@ -463,7 +497,7 @@ void SensorPipeline::emit_params_page(std::int64_t now_ns, int page, OutputBuffe
   report.calib_source = state_.calibration.source();
   report.params = state_.calibration.params_at(state_.temperature_c);
   report.zero_offset_deg = state_.angle.zero_offset_deg;
-  report.temperature_c = state_.temperature_c;
+  report.temperature_c = state_.calibration.table_temperature_c(state_.temperature_c);
   protocol::Frame frame;
   if (!StatusPages::params(*roles_, page, report, frame)) return;
   frame.timestamp_ns = now_ns;

@@ -30,8 +30,8 @@ bool StatusPages::next_status(const protocol::ResolvedRoles& roles, const Status
                               protocol::Frame& frame) noexcept {
   if (!roles.prepare(MessageSlot::kGwStatus, frame)) return false;
   const auto payload = frame.payload();
-  const int page = status_page_;
-  status_page_ = (status_page_ + 1) % kStatusPages;
+  const int page = kStatusPageOrder[status_index_];
+  status_index_ = (status_index_ + 1) % kStatusPageOrder.size();
   const protocol::E2eCounters& e2e = report.input_e2e;
   roles.write(Role::kStatusPage, static_cast<double>(page), payload);
   switch (page) {
@@ -58,6 +58,9 @@ bool StatusPages::next_status(const protocol::ResolvedRoles& roles, const Status
       write_rolling(roles, Role::kResyncs, e2e.resync, payload);
       write_rolling(roles, Role::kSignalFaults, report.signal_faults, payload);
       write_rolling(roles, Role::kInputTimeouts, report.input_timeouts, payload);
+      break;
+    case 7:
+      write_rolling(roles, Role::kSaturated, report.input_saturated, payload);
       break;
     default:
       write_rolling(roles, Role::kUptime, static_cast<std::uint64_t>(std::max<std::int64_t>(report.uptime_s, 0)), payload);

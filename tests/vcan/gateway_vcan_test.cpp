@@ -385,14 +385,16 @@ TEST_F(GatewayVcan, UncalibratedSensorAdaptsOnline) {
     angles.push_back(codec.decode(frames[i].frame));
     angles.back().truth_deg = truth[i].angle_deg;
   }
-  EXPECT_TRUE(angles.front().valid) << "uncalibrated still publishes";
+  EXPECT_FALSE(angles.front().valid) << "uncalibrated: not valid before the first online estimate";
   EXPECT_FALSE(angles.front().calibrated);
+  for (const auto& a : angles) {
+    if (a.calibrated) break;
+    ASSERT_FALSE(a.valid);
+  }
   EXPECT_TRUE(angles.back().calibrated);
   EXPECT_TRUE(angles.back().online_active);
-  const auto before = anglegw::test::error_stats(angles, 0, 200, true);
   const auto after = anglegw::test::error_stats(angles, 1000, angles.size(), true);  // after 2.5 turns
-  std::printf("online: before peak %.3f°, after rms %.4f° peak %.4f°\n", before.peak, after.rms, after.peak);
-  EXPECT_GT(before.peak, 1.0);
+  std::printf("online: after rms %.4f° peak %.4f°\n", after.rms, after.peak);
   EXPECT_GT(after.count, 350u);
   EXPECT_LT(after.rms, 0.05);
   EXPECT_LT(after.peak, 0.2);

@@ -58,7 +58,7 @@ TEST(Pipeline, CalibratedSensorPublishesTheTrueMultiTurnAngle) {
   EXPECT_EQ(harness.counter_failures, 0);
 }
 
-TEST(Pipeline, UncalibratedSensorPublishesAndAdaptsOnline) {
+TEST(Pipeline, UncalibratedSensorIsInvalidUntilItsFirstOnlineEstimate) {
   test::TempDir dir;
   sim::SimulatorConfig sim_config;
   sim_config.seed = 11;
@@ -75,16 +75,17 @@ TEST(Pipeline, UncalibratedSensorPublishesAndAdaptsOnline) {
   harness.run(simulator);
   const auto& out = harness.angles[0];
   ASSERT_FALSE(out.empty());
-  EXPECT_TRUE(out.front().valid) << "uncalibrated still publishes a valid angle";
+  EXPECT_FALSE(out.front().valid) << "uncalibrated: the raw atan2 may be degrees off";
   EXPECT_FALSE(out.front().calibrated);
+  std::size_t first_calibrated = 0;
+  while (first_calibrated < out.size() && !out[first_calibrated].calibrated) ++first_calibrated;
+  for (std::size_t i = 0; i < first_calibrated; ++i) ASSERT_FALSE(out[i].valid) << "frame " << i;
   EXPECT_TRUE(out.back().calibrated);
   EXPECT_TRUE(out.back().online_active);
-  const auto before = error_stats(out, 0, 2000, true);
   // The updates' bounded steps (5 % of A) converge within about 2.5 turns (7 s at 120 °/s).
   const auto after = error_stats(out, out.size() * 2 / 3, out.size(), true);
   // Raw atan2 with 4 % offsets and 8 % mismatch errs by degrees; the online conic fit leaves noise.
-  EXPECT_GT(before.peak, 1.0);
-  EXPECT_LT(after.rms, 0.05) << "before: rms " << before.rms << " peak " << before.peak;
+  EXPECT_LT(after.rms, 0.05);
   EXPECT_LT(after.peak, 0.2);
   EXPECT_GT(harness.gateway().pipelines()[0].counters().online_updates, 0u);
 }
@@ -235,6 +236,7 @@ TEST(Pipeline, CyclicModeGoesStaleWhenInputStops) {
   sim_config.duration_s = 1.0;
   sim_config.motion.kind = sim::MotionKind::kConstantSpeed;
   auto simulator = make_simulator(sim_config);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
   config::GatewayConfig config = config_in(dir);
   config.sensors[0].mode = config::OutputMode::kCyclic;
   GatewayHarness harness(config);

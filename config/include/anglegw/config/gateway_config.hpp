@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,9 @@ struct SensorConfig {
   int stuck_frames = 100;             // x and y both unchanged this many frames: SIGNAL_FAULT; 0 off
   double radius_min = 0.6;            // corrected radius band (signal quality)
   double radius_max = 1.4;
+  // The ADC's rails in counts (both or neither); unset: each raw signal's DBC range. Samples at or
+  // within 0.1 % of a rail are SIGNAL_FAULT (clipped: off the model's curve), counted as saturated.
+  std::optional<double> adc_min, adc_max;
   double default_temperature_c = 25.0;  // when the input has no temperature role
   OnlineMethod online = OnlineMethod::kRls;
   double online_persist_interval_s = 60.0;

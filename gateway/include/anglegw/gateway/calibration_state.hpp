@@ -50,6 +50,11 @@ class CalibrationState {
   [[nodiscard]] bool online_active() const noexcept { return online_valid() && (rls_ || minmax_); }
   [[nodiscard]] double quality() const noexcept { return quality_; }
   [[nodiscard]] calib::SensorParams params_at(double temperature_c) const noexcept;
+  // Where the EOL table is evaluated for `temperature_c` (clamped to its sets): CALIB_PARAMS'
+  // SET_TEMPERATURE. The sensor's temperature itself without a table.
+  [[nodiscard]] double table_temperature_c(double temperature_c) const noexcept {
+    return corrector_ ? corrector_->table_temperature_c(temperature_c) : temperature_c;
+  }
   [[nodiscard]] calib::OnlineState online() const noexcept {
     return corrector_ ? corrector_->online() : calib::OnlineState{};
   }
@@ -64,7 +69,11 @@ class CalibrationState {
   bool feed_estimator(double x, double y, double temperature_c) noexcept;
   void start_estimator();
 
+  // Radius band of the first-sample guess (no EOL set, no estimate yet): only the origin outside.
+  static constexpr calib::RadiusBand kGuessBand{0.02, 50.0};
+
   calib::SensorCalibration stored_;
+  calib::RadiusBand band_{};    // the configured band
   calib::CalibrationSet base_;  // what the estimators start from (EOL set or normalisation)
   bool has_eol_ = false;
   config::OnlineMethod method_ = config::OnlineMethod::kOff;

@@ -97,6 +97,7 @@ class SensorPipeline {
     double x = 0.0, y = 0.0;
     calib::AngleSample angle{};
     bool gap_beyond_half_turn = false;  // since the last valid frame: too long to unwrap across
+    bool estimator_fed = false;         // uncalibrated: the estimator already has it (check_sample)
   };
   // Applies config_ and roles_ to state_ (create and adopt): every configuration value in one place.
   void apply_configuration();
@@ -105,6 +106,8 @@ class SensorPipeline {
   // reason counted, when the frame must not be used.
   bool check_sample(std::span<const std::uint8_t> payload, std::int64_t now_ns, Sample& sample) noexcept;
   void count_fault(SampleFault fault) noexcept;
+  // Feeds the online estimator (counted, persisted and reported when it updates).
+  void adapt(const Sample& sample) noexcept;
   // Online adaptation, turn, rate and the published angle from a checked sample.
   void use_sample(const Sample& sample, std::int64_t now_ns) noexcept;
   void process_command_frame(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept;

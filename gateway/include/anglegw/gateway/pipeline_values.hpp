@@ -2,6 +2,7 @@
 // The values a SensorPipeline and its units share: the DBC's enumerations (CALIB_SOURCE, COMMAND,
 // RESULT, BUS_STATE), the counters behind --stats and GW_STATUS, and what the owner persists.
 
+#include <array>
 #include <cstdint>
 
 #include "anglegw/calib/online.hpp"
@@ -9,7 +10,8 @@
 
 namespace anglegw::gateway {
 
-inline constexpr int kStatusPages = 6;  // GW_STATUS pages (dbc/anglegw.dbc)
+// GW_STATUS pages in the order they go out (dbc/anglegw.dbc's STATUS_PAGE values).
+inline constexpr std::array<int, 7> kStatusPageOrder = {0, 1, 2, 3, 4, 5, 7};
 inline constexpr int kParamsPages = 7;  // CALIB_PARAMS pages
 
 // Values of the DBC's CALIB_SOURCE, COMMAND and RESULT tables (dbc/anglegw.dbc).
@@ -34,11 +36,12 @@ struct PipelineCounters {
   std::uint64_t used = 0;            // sensor frames that produced a valid angle
   std::uint64_t sent = 0;            // ANGLE_OUT frames produced
   std::uint64_t dropped = 0;         // output frames built but not sent: no room, or the transport refused
-  std::uint64_t signal_faults = 0;   // frames not used: radius, step, SENSOR_STATUS, missing signal
+  std::uint64_t signal_faults = 0;   // frames not used: radius, step, SENSOR_STATUS, rails, missing signal
   std::uint64_t radius_faults = 0;
   std::uint64_t step_faults = 0;
   std::uint64_t status_faults = 0;   // SENSOR_STATUS not OK
   std::uint64_t stuck_faults = 0;    // x and y frozen (stuck ADC)
+  std::uint64_t input_saturated = 0; // x or y at an ADC rail (clipped; GW_STATUS page 7 SATURATED)
   std::uint64_t timeout_resyncs = 0; // counter resynchronised after an input timeout (in e2e.resync too)
   std::uint64_t input_timeouts = 0;  // input went stale (cyclic mode)
   std::uint64_t commands = 0;

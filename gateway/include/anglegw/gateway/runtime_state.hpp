@@ -43,6 +43,7 @@ struct AngleState {
   bool signal_fault = false;       // of the newest frame
   bool angle_saturated = false;
   bool was_stale = false;          // the last cyclic ANGLE_OUT was INPUT_STALE (counted once)
+  bool calibration_engaged = false;  // the first online estimate of an uncalibrated sensor, this frame
   double zero_offset_deg = 0.0;
   std::int64_t last_valid_ns = 0;  // loop time of the last valid frame
   std::int64_t last_valid_sender_ns = 0;

@@ -17,7 +17,7 @@ struct StatusReport {
   BusStateValue bus_state = BusStateValue::kErrorActive;
   double online_quality = 0.0;  // 0-1
   double temperature_c = 0.0;
-  std::uint64_t received = 0, sent = 0, dropped = 0, signal_faults = 0, input_timeouts = 0;
+  std::uint64_t received = 0, sent = 0, dropped = 0, signal_faults = 0, input_timeouts = 0, input_saturated = 0;
   protocol::E2eCounters input_e2e{};
   std::int64_t uptime_s = 0;
 };
@@ -42,7 +42,7 @@ class StatusPages {
   int next_params_page() noexcept;
 
  private:
-  int status_page_ = 0;
+  std::size_t status_index_ = 0;  // into kStatusPageOrder
   int params_page_ = 0;
 };
 
