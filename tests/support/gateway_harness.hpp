@@ -194,9 +194,9 @@ inline sim::Simulator make_simulator(const sim::SimulatorConfig& config) {
   return std::move(simulator.value());
 }
 
-// An EOL store whose parameters are the simulator's truth at the given temperatures.
-inline calib::SensorCalibration truth_calibration(const sim::Simulator& simulator,
-                                                  std::initializer_list<double> temperatures_c) {
+// An EOL store with one set per temperature, its parameters `params_at(temperature)`.
+template <typename ParamsAt>
+calib::SensorCalibration eol_calibration(std::initializer_list<double> temperatures_c, ParamsAt params_at) {
   calib::SensorCalibration calibration;
   calibration.sensor_id = "1";
   for (double temperature : temperatures_c) {
@@ -204,10 +204,16 @@ inline calib::SensorCalibration truth_calibration(const sim::Simulator& simulato
     record.method = "manual";
     record.temperature_c = temperature;
     record.date = "2026-12-13T00:00:00Z";
-    record.params = simulator.params_at(temperature);
+    record.params = params_at(temperature);
     calibration.eol.push_back(record);
   }
   return calibration;
+}
+
+// An EOL store whose parameters are the simulator's truth at the given temperatures.
+inline calib::SensorCalibration truth_calibration(const sim::Simulator& simulator,
+                                                  std::initializer_list<double> temperatures_c) {
+  return eol_calibration(temperatures_c, [&](double t) { return simulator.params_at(t); });
 }
 
 struct ErrorStats {

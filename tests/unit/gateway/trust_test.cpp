@@ -71,22 +71,14 @@ struct Generator {
 };
 
 calib::SensorCalibration eol_store(const Sensor& s, std::initializer_list<double> temperatures_c) {
-  calib::SensorCalibration calibration;
-  calibration.sensor_id = "1";
-  for (double temperature : temperatures_c) {
-    calib::EolRecord record;
-    record.method = "manual";
-    record.temperature_c = temperature;
-    record.date = "2026-12-18T00:00:00Z";
-    record.params.offset_x = s.ox;
-    record.params.offset_y = s.oy;
-    record.params.amplitude_x = s.ax;
-    record.params.amplitude_y = s.ay;
-    record.params.phase_x_deg = s.phix_deg;
-    record.params.phase_y_deg = s.phiy_deg;
-    calibration.eol.push_back(record);
-  }
-  return calibration;
+  calib::SensorParams p;
+  p.offset_x = s.ox;
+  p.offset_y = s.oy;
+  p.amplitude_x = s.ax;
+  p.amplitude_y = s.ay;
+  p.phase_x_deg = s.phix_deg;
+  p.phase_y_deg = s.phiy_deg;
+  return test::eol_calibration(temperatures_c, [&](double) { return p; });
 }
 
 config::GatewayConfig config_in(const test::TempDir& dir) {
