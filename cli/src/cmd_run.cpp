@@ -98,6 +98,10 @@ void run_command(const RunFlags& flags) {
     auto summary = gateway::run_replay(*gw.value(), options);
     if (!summary) throw cli_error(summary.error(), "replay");
     for (const auto& error : summary->first_errors) spdlog::warn("{}", error);
+    for (const auto& note : summary->first_time_notes) spdlog::warn("replay: {}", note);
+    if (summary->time_jumps > 0 || summary->backward_timestamps > 0)
+      spdlog::warn("replay: {} time jumps forward, {} records dated before the previous one", summary->time_jumps,
+                   summary->backward_timestamps);
     // Skipped records and lines are never silent: the count goes out at warning level.
     const auto level = summary->malformed_lines > 0 || summary->skipped_lines > 0 ? spdlog::level::warn : spdlog::level::info;
     spdlog::log(level, "replay: {}: {}; {} output frames", flags.replay, summary->input_summary, summary->output_frames);

@@ -27,6 +27,7 @@ struct ReadState {
   std::size_t malformed = 0;
   std::size_t skipped = 0;
   std::vector<std::string> first_errors;
+  std::size_t line = 0;  // text logs: the number of the last line read (0: BLF, no lines)
 
   // A malformed record: the error to return, or nothing when it is skipped and counted.
   [[nodiscard]] std::optional<Error> malformed_record(std::string message);

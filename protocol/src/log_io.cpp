@@ -140,7 +140,7 @@ Result<bool, Error> TextLines::next(std::string_view& line) {
   for (;;) {
     auto got = in_.next_line(line, kMaxLogLineLength);
     if (got) {
-      if (*got) ++number_;
+      if (*got) state_.line = ++number_;
       return got;
     }
     if (got.error().kind != ErrorKind::kBadData) return got;  // I/O
@@ -257,6 +257,12 @@ std::size_t LogReader::records() const { return impl_->state.records; }
 std::size_t LogReader::malformed() const { return impl_->state.malformed; }
 std::size_t LogReader::skipped() const { return impl_->state.skipped; }
 const std::vector<std::string>& LogReader::first_errors() const { return impl_->state.first_errors; }
+
+std::string LogReader::location() const {
+  const auto& s = impl_->state;
+  if (s.line > 0) return s.name + ":" + std::to_string(s.line);
+  return s.name + ": record " + std::to_string(s.records);
+}
 
 std::string LogReader::summary() const {
   const auto& s = impl_->state;

@@ -366,6 +366,65 @@ TEST(Replay, TwoCyclicSensorsWithTheSameInputPublishTheSameFrames) {
   for (const auto& sensor : j["sensors"]) EXPECT_EQ(sensor["dropped"].get<std::uint64_t>(), 0u) << sensor.dump();
 }
 
+// The fixture's log with its timestamps changed by `shift(line number, time)`.
+template <typename Shift>
+fs::path retimed_log(const Fixture& fixture, const std::string& name, Shift shift) {
+  const fs::path path = fixture.dir.path() / name;
+  auto writer = protocol::LogWriter::open(path.string());
+  EXPECT_TRUE(writer);
+  std::size_t line = 0;
+  for (LogRecord record : read_log(fixture.input)) {
+    record.frame.timestamp_ns = shift(++line, record.frame.timestamp_ns);
+    EXPECT_TRUE(writer->write(record));
+  }
+  EXPECT_TRUE(writer->close());
+  return path;
+}
+
+// Seen: a one-day jump in a 3-line log wrote 1,728,003 cyclic frames; a line dated years ahead
+// wrote 15.8 GB. After a jump the cyclic frames resume as live after a pause: one, then the cycle.
+TEST(Replay, AForwardJumpResumesTheCyclicFramesInsteadOfFillingTheGap) {
+  Fixture fixture;
+  constexpr std::int64_t kHourNs = 3'600'000'000'000;
+  const fs::path plain = fixture.dir.path() / "plain.log", jumped_out = fixture.dir.path() / "jumped_out.log",
+                 ignored = fixture.dir.path() / "stdout.txt", err = fixture.dir.path() / "err.txt";
+  ASSERT_EQ(fixture.replay(fixture.input, plain, "", ignored, err), 0) << read_text(err);
+  const fs::path jumped =
+      retimed_log(fixture, "jumped.log", [](std::size_t line, std::int64_t t) { return line > 100 ? t + kHourNs : t; });
+  ASSERT_EQ(fixture.replay(jumped, jumped_out, "", ignored, err), 0) << read_text(err);
+  const std::string errors = read_text(err);
+  EXPECT_NE(errors.find("jumped.log:101: time jumps forward 3600.0"), std::string::npos) << "the jump is reported\n"
+                                                                                         << errors;
+  const auto before = read_log(plain), after = read_log(jumped_out);
+  // The same active time: at most one extra frame per cyclic stream and CALIB_PARAMS page.
+  EXPECT_LE(after.size(), before.size() + 9) << "output bounded by the input and the log's active time";
+  EXPECT_GE(after.size() + 9, before.size());
+  std::size_t angles = 0;
+  for (const auto& r : after) angles += r.frame.id == kAngleOutId ? 1 : 0;
+  EXPECT_EQ(angles, fixture.sensor_frames);
+  for (std::size_t i = 1; i < after.size(); ++i)
+    ASSERT_LE(after[i - 1].frame.timestamp_ns, after[i].frame.timestamp_ns) << "output " << i << " out of time order";
+}
+
+// A record dated before the previous one is counted, reported with its line, and processed at the
+// previous time: the pipeline's clocks never go back (so neither do the output's).
+TEST(Replay, ATimestampGoingBackIsReportedWithItsLineAndNeverMovesTheClockBack) {
+  Fixture fixture;
+  const fs::path out = fixture.dir.path() / "out.log", ignored = fixture.dir.path() / "stdout.txt",
+                 err = fixture.dir.path() / "err.txt";
+  const fs::path back = retimed_log(fixture, "back.log", [](std::size_t line, std::int64_t t) {
+    return line == 200 || line == 300 ? t - 500'000'000 : t;
+  });
+  ASSERT_EQ(fixture.replay(back, out, "", ignored, err), 0) << read_text(err);
+  const std::string errors = read_text(err);
+  EXPECT_NE(errors.find("back.log:200: time goes back 0.49"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("back.log:300: time goes back 0.49"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("2 records dated before the previous one"), std::string::npos) << errors;
+  const auto outputs = read_log(out);
+  for (std::size_t i = 1; i < outputs.size(); ++i)
+    ASSERT_LE(outputs[i - 1].frame.timestamp_ns, outputs[i].frame.timestamp_ns) << "output " << i << " goes back";
+}
+
 TEST(Replay, MissingInputIsAnIoError) {
   test::TempDir dir;
   const std::string command = test::cli_path().string() + " run --replay " + (dir.path() / "none.log").string() +

@@ -93,6 +93,8 @@ class LogReader {
   [[nodiscard]] std::size_t malformed() const;  // malformed records skipped (skip_malformed)
   [[nodiscard]] std::size_t skipped() const;    // comments, unknown events and objects skipped
   [[nodiscard]] const std::vector<std::string>& first_errors() const;  // up to 10 "file:line:col: reason"
+  // Where the last record came from, for messages: "file:line" (text logs), "file: record N" (BLF).
+  [[nodiscard]] std::string location() const;
   // "12 records, 3 comments and other events skipped, 1 malformed record skipped" (the nonzero parts).
   [[nodiscard]] std::string summary() const;
 
