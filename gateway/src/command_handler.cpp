@@ -7,10 +7,13 @@ namespace anglegw::gateway {
 using protocol::MessageSlot;
 using protocol::Role;
 
-CommandRequest CommandHandler::receive(const protocol::ResolvedRoles& roles, std::span<const std::uint8_t> payload,
+CommandRequest CommandHandler::receive(const protocol::ResolvedRoles& roles, const protocol::Frame& frame,
                                        bool commands_enabled, std::int64_t now_ns) noexcept {
   CommandRequest request;
-  const protocol::E2eResult e2e = checker_.check(payload, now_ns);
+  const auto payload = frame.payload();
+  const protocol::BoundMessage* message = roles.message(MessageSlot::kCalibCmd);
+  const protocol::E2eResult e2e =
+      message != nullptr && message->fits(frame) ? checker_.check(payload, now_ns) : checker_.reject_length();
   request.command_value = roles.read(Role::kCommand, payload).value_or(-1.0);
   request.sequence = roles.read(Role::kCommandSequence, payload).value_or(0.0);
   const auto refuse = [&request](CommandResult why) {

@@ -153,9 +153,11 @@ void SensorPipeline::process_sensor_frame(const protocol::Frame& frame, std::int
   ++s.counters.received;
   // The first frame after a silence the counter cannot explain resynchronises it: accepted,
   // counted and flagged.
-  const bool timed_out = s.sender_clock.silence_beyond_counter(now_ns, s.input_checker.config().max_delta);
+  // A frame whose FD flag or length is not SENSOR_RAW's is a length reject before anything reads it.
+  const bool fits = input_->fits(frame);
+  const bool timed_out = fits && s.sender_clock.silence_beyond_counter(now_ns, s.input_checker.config().max_delta);
   if (timed_out) s.input_checker.reset();
-  const protocol::E2eResult e2e = s.input_checker.check(frame.payload(), now_ns);
+  const protocol::E2eResult e2e = fits ? s.input_checker.check(frame.payload(), now_ns) : s.input_checker.reject_length();
   if (timed_out && e2e.accepted()) {
     ++s.counters.timeout_resyncs;
     s.input_error.trigger(now_ns);
@@ -329,7 +331,7 @@ void SensorPipeline::seal_and_push(MessageSlot slot, protocol::Frame& frame, Out
 void SensorPipeline::process_command_frame(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept {
   RuntimeState& s = state_;
   ++s.counters.commands;
-  const CommandRequest request = s.commands.receive(*roles_, frame.payload(), config_.commands_enabled, now_ns);
+  const CommandRequest request = s.commands.receive(*roles_, frame, config_.commands_enabled, now_ns);
   const CommandResult result = request.refused ? request.refusal : execute(request.command, now_ns);
   if (result != CommandResult::kDone) ++s.counters.commands_refused;
   protocol::Frame ack;

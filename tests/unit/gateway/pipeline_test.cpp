@@ -212,6 +212,52 @@ TEST(Pipeline, AngleStepFasterThanMaxRateIsASignalFault) {
   }
 }
 
+// Seen: CAN FD frames with SENSOR_RAW's id were taken as SENSOR_RAW (200 injected FD frames gave
+// 222 signal faults, 56 lost, 19 repeated). Each injected frame here carries the next sensor
+// frame's payload, correctly sealed: taken as SENSOR_RAW it would be accepted and the real frame
+// after it rejected as repeated. A frame whose FD flag or length is not its message's is a length
+// reject, counted, never decoded; the same for CALIB_CMD.
+TEST(Pipeline, AFrameWhoseFdFlagOrLengthDoesNotMatchItsMessageIsALengthReject) {
+  test::TempDir dir;
+  auto simulator = make_simulator(sweep(2.0));
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  sim::SimFrame sim;
+  std::size_t sensor_frames = 0, injected = 0;
+  while (simulator.next(sim)) {
+    if (sim.kind == sim::SimFrameKind::kSensor && ++sensor_frames % 10 == 0) {
+      protocol::Frame odd = sim.frame;
+      odd.timestamp_ns -= 100'000;
+      if (injected % 2 == 0) {
+        odd.flags |= protocol::kFlagFd;  // CAN FD, same id and length
+      } else {
+        odd.length = 6;  // classic, too short for SENSOR_RAW (8 bytes)
+      }
+      harness.feed(odd);
+      ++injected;
+    }
+    harness.feed(sim.frame, sim.kind == sim::SimFrameKind::kSensor ? sim.angle_deg : std::nan(""), sim.faulty);
+  }
+  ASSERT_GE(injected, 200u);
+  const auto counters = harness.gateway().pipelines()[0].counters();
+  EXPECT_EQ(counters.e2e.length_error, injected) << "every odd frame is a length reject";
+  EXPECT_EQ(counters.e2e.repeated, 0u) << "no real frame taken for a repeat of an odd one";
+  EXPECT_EQ(counters.e2e.lost_frames, 0u);
+  EXPECT_EQ(counters.signal_faults, 0u) << "an odd frame is never decoded";
+  std::size_t valid = 0;
+  for (const auto& a : harness.angles[0]) valid += a.valid ? 1 : 0;
+  EXPECT_EQ(valid, sensor_frames) << "every real frame is used";
+
+  // CALIB_CMD as CAN FD: refused (E2E) and counted, never executed.
+  protocol::Frame command = harness.command(1, static_cast<int>(Command::kClearZero), 7, sim.frame.timestamp_ns + 1000);
+  command.flags |= protocol::kFlagFd;
+  harness.feed(command);
+  ASSERT_FALSE(harness.acks[0].empty());
+  EXPECT_EQ(harness.acks[0].back().result, static_cast<int>(CommandResult::kRefusedE2e));
+  EXPECT_EQ(harness.gateway().pipelines()[0].counters().command_e2e.length_error, 1u);
+}
+
 TEST(Pipeline, NoValidAngleBeforeTheFirstFrameAndNoNaN) {
   test::TempDir dir;
   config::GatewayConfig config = config_in(dir);

@@ -25,8 +25,9 @@ class CommandHandler {
   CommandHandler() = default;
   explicit CommandHandler(const protocol::E2eConfig& e2e) noexcept : checker_(e2e) {}
 
-  // Checks and decodes a CALIB_CMD payload received at `now_ns`.
-  [[nodiscard]] CommandRequest receive(const protocol::ResolvedRoles& roles, std::span<const std::uint8_t> payload,
+  // Checks and decodes a CALIB_CMD frame received at `now_ns`; one whose FD flag or length is not
+  // CALIB_CMD's is refused as an E2E length error, never decoded.
+  [[nodiscard]] CommandRequest receive(const protocol::ResolvedRoles& roles, const protocol::Frame& frame,
                                        bool commands_enabled, std::int64_t now_ns) noexcept;
   // CALIB_ACK for `request` with `result` into `frame`, not sealed; false when the slot is unbound.
   static bool ack(const protocol::ResolvedRoles& roles, const CommandRequest& request, CommandResult result,

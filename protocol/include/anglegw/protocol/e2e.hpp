@@ -171,6 +171,15 @@ class E2eChecker {
   // `timestamp_ns` only matters when config().timeout_ns > 0.
   E2eResult check(std::span<const std::uint8_t> payload, std::int64_t timestamp_ns = 0) noexcept;
   E2eResult check(const Frame& frame) noexcept { return check(frame.payload(), frame.timestamp_ns); }
+  // A frame refused before the checks (its FD flag or length is not its message's): counted as a
+  // length error, the counter history untouched.
+  E2eResult reject_length() noexcept {
+    ++counters_.frames;
+    ++counters_.length_error;
+    E2eResult result;
+    result.status = E2eStatus::kLengthError;
+    return result;
+  }
 
   // Forget the counter history: the next accepted frame is kInitial. Counters are kept.
   void reset() noexcept { has_last_ = false; }

@@ -238,6 +238,9 @@ struct BoundMessage {
   E2eConfig e2e{};                                         // ready for E2eChecker / E2eSealer
   std::array<std::uint8_t, kMaxFdLength> start_payload{};  // GenSigStartValue (else 0) of every signal
   [[nodiscard]] FrameKey key() const noexcept { return {id, extended}; }
+  // A frame of this message has its FD flag and its length: another (a CAN FD frame with a
+  // classic message's id, a short or long payload) is a length reject, never decoded.
+  [[nodiscard]] bool fits(const Frame& frame) const noexcept { return frame.is_fd() == fd && frame.length == length; }
 };
 
 struct BoundRole {
