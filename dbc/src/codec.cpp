@@ -452,6 +452,9 @@ EncodeResult MessageCodec::general_to_raw(std::size_t index, const EncodeValue& 
   const Signal& sig = message_->signals[index];
   const bool is_float = p.conversion == kFloatIdentity || p.conversion == kFloatLinear;
 
+  // A factor of 0 or infinity (the parser warns) maps no physical value to a raw one: refused,
+  // never written as zeros (the fast path leaves such signals to this one).
+  if (in.kind == EncodeValue::Kind::kPhysical && !scales(sig)) return fail(EncodeStatus::kOutOfRange);
   EncodeValue v = in;
   if (v.kind == EncodeValue::Kind::kUnset) {
     if (options.missing == MissingPolicy::kError) return fail(EncodeStatus::kMissingSignal);
@@ -727,7 +730,8 @@ Codec::Codec(const Database& db) {
       p.phys_max = s.maximum;
       if (!s.is_float() && s.length <= 53) {
         p.fast_raw_encode = true;
-        p.fast_encode = p.conversion == kIdentity || p.conversion == kDoubleLinear;
+        // A signal that does not scale takes the general path, which refuses physical values.
+        p.fast_encode = (p.conversion == kIdentity || p.conversion == kDoubleLinear) && scales(s);
         p.raw_min = s.is_signed ? -std::ldexp(1.0, static_cast<int>(s.length) - 1) : 0.0;
         p.raw_max = s.is_signed ? std::ldexp(1.0, static_cast<int>(s.length) - 1) - 1 : std::ldexp(1.0, static_cast<int>(s.length)) - 1;
       }

@@ -21,6 +21,7 @@
 #include <system_error>
 #include <unordered_map>
 
+#include "anglegw/common/regular_file.hpp"
 #include "lexer.hpp"
 
 namespace anglegw::dbc {
@@ -1153,8 +1154,11 @@ void Parser::resolve() {
     }
     raw.message.id = static_cast<std::uint32_t>(id);
     resolve_mux(raw);
-    check_message(raw);
     derive_properties(raw.message);
+    check_message(raw);
+    if (raw.message.format == FrameFormat::kClassic && raw.message.length > 8)
+      check(raw.where, "message " + raw.message.name + " is " + std::to_string(raw.message.length) +
+                           " bytes long but classic CAN (no VFrameFormat CAN FD) carries at most 8");
     db_.messages.push_back(std::move(raw.message));
   }
   for (auto& node : db_.nodes)
@@ -1299,6 +1303,10 @@ void Parser::check_message(RawMessage& raw) {
       check(raw.info[i].where, "signal " + s.name + " does not fit in message " + m.name + " (" +
                                    std::to_string(m.length) + " bytes)");
     if (!names.emplace(s.name, i).second) check(raw.info[i].where, "duplicate signal name " + s.name + " in message " + m.name);
+    if (!scales(s))
+      check(raw.info[i].where, "signal " + s.name + " in message " + m.name + " has " +
+                                   (s.factor == 0 ? std::string("a factor of 0") : std::string("an infinite factor or offset")) +
+                                   ": no physical value can be encoded");
   }
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = 0; j < i; ++j) {
@@ -1377,6 +1385,10 @@ void Parser::derive_properties(Message& m) {
 // file is too large).
 std::string read_file(const std::filesystem::path& path, std::size_t limit, std::string& error, bool& io) {
   io = true;
+  if (const auto what = not_a_regular_file(path)) {
+    error = *what;
+    return {};
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     error = std::string("cannot open: ") + std::strerror(errno);
@@ -1403,10 +1415,47 @@ std::string read_file(const std::filesystem::path& path, std::size_t limit, std:
 
 }  // namespace
 
+namespace {
+
+// Length of the valid UTF-8 sequence at text[i], 0 when the bytes there are none.
+std::size_t utf8_sequence(std::string_view text, std::size_t i) {
+  const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(text[k]); };
+  const unsigned char lead = byte(i);
+  const std::size_t n = lead >= 0xF0 && lead <= 0xF4 ? 4 : lead >= 0xE0 ? 3 : lead >= 0xC2 && lead < 0xE0 ? 2 : 0;
+  if (n == 0 || i + n > text.size()) return 0;
+  for (std::size_t k = 1; k < n; ++k)
+    if ((byte(i + k) & 0xC0) != 0x80) return 0;
+  return n;
+}
+
+}  // namespace
+
+std::string printable(std::string_view text) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7F) {
+      out.push_back(static_cast<char>(c));
+      ++i;
+    } else if (const std::size_t n = c >= 0x80 ? utf8_sequence(text, i) : 0; n > 0) {
+      out.append(text.substr(i, n));
+      i += n;
+    } else {
+      out += "\\x";
+      out.push_back(kHex[c >> 4]);
+      out.push_back(kHex[c & 0xF]);
+      ++i;
+    }
+  }
+  return out;
+}
+
 std::string ParseError::to_string() const {
-  std::string out = file;
+  std::string out = printable(file);
   if (line > 0) out += ":" + std::to_string(line) + ":" + std::to_string(column);
-  return out + ": " + message;
+  return out + ": " + printable(message);
 }
 
 Result<Database, ParseError> parse_string(std::string_view text, const ParseOptions& options, std::string_view file_name) {

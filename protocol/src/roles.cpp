@@ -517,6 +517,10 @@ Result<ResolvedRoles, Error> ResolvedRoles::resolve(const RoleMap& map,
     if (message->length > kMaxFdLength) {
       return fail(where + ": message " + quoted(cfg.message) + " is longer than 64 bytes");
     }
+    if (!message->is_fd && message->length > 8) {
+      return fail(where + ": message " + quoted(cfg.message) + " is " + std::to_string(message->length) +
+                  " bytes long but classic CAN (not CAN FD): no frame can carry it");
+    }
     b.length = static_cast<std::uint8_t>(message->length);
 
     E2eConfig& e2e = b.e2e;
@@ -614,6 +618,17 @@ Result<ResolvedRoles, Error> ResolvedRoles::resolve(const RoleMap& map,
     if (b.signal < 0) {
       return fail(join({where, ": signal ", quoted(cfg.signal), in_message}));
     }
+    // A role's signal must be in every frame of its message and map values both ways: one that
+    // does not fit (a message of length 0) or has a factor of 0 or infinity never runs.
+    const auto unusable = [&m](std::int32_t index) -> std::string {
+      const dbc::Signal& signal = m.message->signals[static_cast<std::size_t>(index)];
+      if (signal.last_byte() >= m.length)
+        return "signal " + quoted(signal.name) + " does not fit in message " + quoted(m.message->name) + " (" +
+               std::to_string(m.length) + " bytes)";
+      if (!dbc::scales(signal)) return "signal " + quoted(signal.name) + " has a factor of 0 or an infinite factor or offset";
+      return {};
+    };
+    if (const std::string why = unusable(b.signal); !why.empty()) return fail(where + ": " + why);
     b.kind = cfg.kind;
     if (cfg.kind == BindingKind::kSignMagnitude || cfg.kind == BindingKind::kCoarseFine) {
       if (cfg.aux_signal.empty()) {
@@ -624,6 +639,7 @@ Result<ResolvedRoles, Error> ResolvedRoles::resolve(const RoleMap& map,
       if (b.aux < 0) {
         return fail(join({where, ": aux signal ", quoted(cfg.aux_signal), in_message}));
       }
+      if (const std::string why = unusable(b.aux); !why.empty()) return fail(where + ": " + why);
     }
     if (!(cfg.gain != 0.0 && std::isfinite(cfg.gain)) || !std::isfinite(cfg.offset)) {
       return fail(where + ": gain must be finite and non-zero, offset finite");

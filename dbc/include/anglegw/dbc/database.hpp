@@ -7,6 +7,7 @@
 // Signal and message order is the order of the DBC file. Values are kept as written: factor,
 // offset, minimum and maximum as doubles; raw numbers of choices and mux values as integers.
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -23,9 +24,14 @@ struct ParseError {
   std::uint32_t column = 0;  // 1-based, in bytes
   std::string message;
   bool io = false;  // the file could not be opened or read (else: what it says is wrong)
-  [[nodiscard]] std::string to_string() const;  // "file:line:col: message"
+  // "file:line:col: message", printable: control bytes and bytes that are not UTF-8 (a binary
+  // file's, quoted in a message) as \xNN, so a terminal shows what they were.
+  [[nodiscard]] std::string to_string() const;
 };
 using Diagnostic = ParseError;
+
+// `text` with control bytes and invalid UTF-8 as \xNN (valid UTF-8 kept).
+[[nodiscard]] std::string printable(std::string_view text);
 
 enum class ByteOrder : std::uint8_t {
   kLittleEndian,  // Intel, "@1": start bit is the least significant bit
@@ -129,6 +135,11 @@ struct Signal {
   [[nodiscard]] std::uint32_t first_byte() const;
   [[nodiscard]] std::uint32_t last_byte() const;
 };
+
+// The signal's factor and offset map raw values to physical ones and back: finite, factor not 0.
+[[nodiscard]] inline bool scales(const Signal& signal) noexcept {
+  return signal.factor != 0 && std::isfinite(signal.factor) && std::isfinite(signal.offset);
+}
 
 struct SignalGroup {
   std::string name;
