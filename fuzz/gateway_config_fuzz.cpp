@@ -1,8 +1,12 @@
 // libFuzzer target: the gateway's and the simulator's TOML configs on arbitrary text (seeded from
-// configs/), then, for a simulator config that loads, the first frames it generates.
+// configs/); a gateway config that parses is built into a Gateway (with the embedded DBC and no
+// store: the fuzzer reads no file it names) and ticked; for a simulator config that loads, the
+// first frames it generates.
 // Invariants: no crash, no sanitizer report, no exception out of the parsers; every refusal has a
-// message; a loaded simulator config either is refused by sim::Simulator::create with a message or
-// yields frames with finite truth angles and timestamps that never go backwards.
+// message; every value the reader accepts builds a Gateway or is refused with a message (never
+// undefined behaviour from an unchecked value: UBSan checks the casts); a loaded simulator config
+// either is refused by sim::Simulator::create with a message or yields frames with finite truth
+// angles and timestamps that never go backwards.
 
 #include <cmath>
 #include <cstddef>
@@ -11,6 +15,7 @@
 #include <string_view>
 
 #include "anglegw/config/gateway_config.hpp"
+#include "anglegw/gateway/gateway.hpp"
 #include "anglegw/sim/simulator.hpp"
 
 namespace {
@@ -26,13 +31,37 @@ const dbc::Database& shipped_dbc() {
   return db;
 }
 
+// Builds a Gateway from an accepted configuration and runs its schedule once.
+void build_gateway(config::GatewayConfig config) {
+  config.dbc_path.clear();                                   // the embedded anglegw.dbc
+  config.calib_path = "/nonexistent/anglegw-fuzz/calib.json";  // no store: never read or written
+  for (const auto& sensor : config.sensors) {
+    for (const auto& [key, value] : sensor.roles) {
+      if (key.ends_with("_dbc")) return;  // another DBC file to load: the fuzzer reads no named file
+    }
+  }
+  auto gateway = gateway::Gateway::create(config, [](const std::string&, bool) {}, /*persist=*/false);
+  if (!gateway) {
+    if (gateway.error().message.empty()) std::abort();
+    return;
+  }
+  gateway::OutputBuffer out;
+  gateway.value()->tick(1'700'000'000'000'000'000, out);
+  const std::int64_t next = gateway.value()->next_deadline_ns();
+  if (next <= 1'700'000'000'000'000'000) std::abort();  // a period of 0 ns would spin
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size > (1u << 16)) return 0;
   const std::string_view text(reinterpret_cast<const char*>(data), size);
 
-  if (auto config = config::parse_config(text, "fuzz.toml"); !config && config.error().message.empty()) std::abort();
+  if (auto config = config::parse_config(text, "fuzz.toml"); !config) {
+    if (config.error().message.empty()) std::abort();
+  } else {
+    build_gateway(std::move(config).value());
+  }
 
   auto sim_config = sim::parse_simulator_config(text, {}, "fuzz.toml");
   if (!sim_config) {

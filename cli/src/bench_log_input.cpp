@@ -39,11 +39,14 @@ void add_pairing_options(CLI::App& command, PairingFlags& flags) {
   command.add_option("--bench", flags.bench, "auto (default), stepping or continuous")
       ->check(CLI::IsMember({"auto", "stepping", "continuous"}));
   command.add_option("--pairing-window", flags.window_ms,
-                     "stepping: largest age of the in-position REF_ANGLE frame, ms (default 20)");
+                     "stepping: largest age of the in-position REF_ANGLE frame, ms (default 20)")
+      ->check(in_range(0, 60000));
   command.add_option("--ref-latency", flags.latency_ms,
-                     "continuous: REF_ANGLE reports the angle this many ms late (default 0)");
+                     "continuous: REF_ANGLE reports the angle this many ms late (default 0)")
+      ->check(in_range(0, 60000));
   command.add_option("--max-ref-gap", flags.max_gap_ms,
-                     "continuous: largest gap between two REF_ANGLE frames to interpolate, ms (default 50)");
+                     "continuous: largest gap between two REF_ANGLE frames to interpolate, ms (default 50)")
+      ->check(in_range(0, 60000));
 }
 
 eol::PairingOptions pairing_options(const PairingFlags& flags) {

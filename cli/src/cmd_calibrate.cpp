@@ -160,7 +160,8 @@ void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an excepti
   cmd->add_option("--log", flags->log, "log of the bench: candump, ASC or BLF ('-' = stdin)");
   add_log_input_options(*cmd, flags->log_flags);
   cmd->add_option("--iface", flags->iface, "capture live from this SocketCAN interface");
-  cmd->add_option("--duration", flags->duration_s, "live capture: seconds");
+  cmd->add_option("--duration", flags->duration_s, "live capture: seconds")
+      ->check(in_range(0, 1e6));
   add_binding_options(*cmd, flags->binding);
   cmd->add_option("--sensor", flags->sensor, "sensor 1 or 2 (SENSOR_RAW/REF_ANGLE or the _2 messages, or as --config binds it)")
       ->check(CLI::Range(1, 2));
@@ -175,10 +176,13 @@ void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an excepti
   cmd->add_option("--harmonics", flags->harmonics,
                   "highest harmonic order to estimate (default: nllsq 5, dft automatic; 1 = none)")
       ->check(CLI::Range(1, 16));
-  cmd->add_option("--radius-min", flags->radius_min, "reject samples whose corrected radius is below (default 0.8)");
-  cmd->add_option("--radius-max", flags->radius_max, "reject samples whose corrected radius is above (default 1.2)");
+  cmd->add_option("--radius-min", flags->radius_min, "reject samples whose corrected radius is below (default 0.8)")
+      ->check(in_range(0, 100));
+  cmd->add_option("--radius-max", flags->radius_max, "reject samples whose corrected radius is above (default 1.2)")
+      ->check(in_range(0, 100));
   cmd->add_option("--merge-tolerance", flags->merge_tolerance_c,
-                  "store: replace EOL sets within this many °C of a new one (default 5)");
+                  "store: replace EOL sets within this many °C of a new one (default 5)")
+      ->check(in_range(0, 1000));
   cmd->add_flag("--replace", flags->replace, "store: drop every existing EOL set (turn, zero and online state kept)");
   cmd->callback([flags]() { calibrate_command(*flags); });
 }

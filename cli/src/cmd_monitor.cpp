@@ -142,7 +142,8 @@ void register_monitor(CLI::App& app, Outcome& outcome) {
       "Print frames received on a CAN interface (candump -L format, or --json lines), or write them to a log "
       "(--output: candump, ASC or BLF)");
   command->add_option("--iface", options->iface, "CAN interface, e.g. vcan0")->required();
-  command->add_option("--count", options->count, "Stop after N frames (default: until SIGINT/SIGTERM)");
+  command->add_option("--count", options->count, "Stop after N frames (default: until SIGINT/SIGTERM)")
+      ->check(in_range(0, 1e15));
   command->add_flag("--json", options->json, "One JSON object per frame");
   command->add_option("--output", options->output,
                       "write the frames to this log instead of printing them ('-' = stdout; .asc and .blf names write "

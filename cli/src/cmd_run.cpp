@@ -146,8 +146,10 @@ void register_run(CLI::App& app, Outcome& /*outcome: success or an exception*/) 
   run->add_flag("--merge", flags->merge, "replay: write the input frames too");
   add_log_input_options(*run, flags->log);
   add_log_output_options(*run, flags->log, false);
-  run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds");
-  run->add_option("--duration", flags->duration_s, "live: stop after S seconds");
+  run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds")
+      ->check(in_range(0, config::kMaxStatsIntervalS));
+  run->add_option("--duration", flags->duration_s, "live: stop after S seconds")
+      ->check(in_range(0, gateway::kMaxLiveDurationS));
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
   run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));

@@ -308,9 +308,12 @@ void register_simulate(CLI::App& app, Outcome& /*outcome: success or an exceptio
                   "gateway configuration: write the layout its [gateway] dbc and [[sensor]] bindings read");
   f.dbc = cmd->add_option("--dbc", o.dbc, "DBC file (default: the gateway configuration's, else the embedded anglegw.dbc)");
   f.seed = cmd->add_option("--seed", o.seed, "random seed (default 1)");
-  f.rate = cmd->add_option("--rate", o.rate_hz, "SENSOR_RAW rate in Hz (default 1000)");
-  f.duration = cmd->add_option("--duration", o.duration_s, "simulated seconds (default 10)");
-  f.sensor = cmd->add_option("--sensor", o.sensor, "sensor 1 or 2 (selects SENSOR_RAW/REF_ANGLE or the _2 messages)");
+  f.rate = cmd->add_option("--rate", o.rate_hz, "SENSOR_RAW rate in Hz (default 1000)")
+      ->check(in_range(0.001, 100000));
+  f.duration = cmd->add_option("--duration", o.duration_s, "simulated seconds (default 10)")
+      ->check(in_range(0, 1e7));
+  f.sensor = cmd->add_option("--sensor", o.sensor, "sensor 1 or 2 (selects SENSOR_RAW/REF_ANGLE or the _2 messages)")
+      ->check(in_range(1, 2));
   cmd->add_option("--iface", o.iface, "send to this SocketCAN interface in real time");
   cmd->add_option("--output", o.output,
                   "write a log (-: stdout), as fast as possible: candump, or ASC/BLF for .asc/.blf names or --output-format");
@@ -318,33 +321,50 @@ void register_simulate(CLI::App& app, Outcome& /*outcome: success or an exceptio
   cmd->add_option("--log-iface", o.log_iface, "interface name written in the log (default vcan0)");
   f.epoch = cmd->add_option("--epoch", o.epoch_s,
                             "timestamp of t = 0 in seconds since 1970 (default 1700000000 for logs, now for --iface)")
-                ->check(CLI::Range(0.0, static_cast<double>(sim::kMaxEpochNs) * 1e-9));
+      ->check(in_range(0, static_cast<double>(sim::kMaxEpochNs) * 1e-9));
   cmd->add_option("--truth", o.truth, "write the truth CSV: timestamp_s,angle_deg,x_raw,y_raw,temperature_c,...");
   cmd->add_flag("--json", o.json, "print the summary as one JSON line");
   f.motion = cmd->add_option("--motion", o.motion, "standstill|constant|sine|steps|random");
-  f.start_deg = cmd->add_option("--start-deg", o.start_deg, "angle at t = 0 (deg)");
-  f.speed = cmd->add_option("--speed", o.speed_deg_s, "constant motion speed (deg/s)");
-  f.sweep_turns = cmd->add_option("--sweep-turns", o.sweep_turns, "sine sweep amplitude (turns, +-N)");
-  f.sweep_period = cmd->add_option("--sweep-period", o.sweep_period_s, "sine sweep period (s)");
+  f.start_deg = cmd->add_option("--start-deg", o.start_deg, "angle at t = 0 (deg)")
+      ->check(in_range(-1e6, 1e6));
+  f.speed = cmd->add_option("--speed", o.speed_deg_s, "constant motion speed (deg/s)")
+      ->check(in_range(-1e6, 1e6));
+  f.sweep_turns = cmd->add_option("--sweep-turns", o.sweep_turns, "sine sweep amplitude (turns, +-N)")
+      ->check(in_range(-1e4, 1e4));
+  f.sweep_period = cmd->add_option("--sweep-period", o.sweep_period_s, "sine sweep period (s)")
+      ->check(in_range(0, 1e6));
   f.bench = cmd->add_option("--bench", o.bench, "EOL bench: none|stepping|continuous (adds REF_ANGLE)");
-  f.positions = cmd->add_option("--positions", o.positions, "stepping bench: positions per turn");
-  f.dwell = cmd->add_option("--dwell", o.dwell_s, "stepping bench: rest at each position (s)");
-  f.move = cmd->add_option("--move", o.move_s, "stepping bench: move time between positions (s)");
-  f.bench_speed = cmd->add_option("--bench-speed", o.bench_speed_deg_s, "continuous bench: speed (deg/s)");
+  f.positions = cmd->add_option("--positions", o.positions, "stepping bench: positions per turn")
+      ->check(in_range(1, 1e6));
+  f.dwell = cmd->add_option("--dwell", o.dwell_s, "stepping bench: rest at each position (s)")
+      ->check(in_range(0, 1e6));
+  f.move = cmd->add_option("--move", o.move_s, "stepping bench: move time between positions (s)")
+      ->check(in_range(0, 1e6));
+  f.bench_speed = cmd->add_option("--bench-speed", o.bench_speed_deg_s, "continuous bench: speed (deg/s)")
+      ->check(in_range(-1e6, 1e6));
   f.ref_departure_frame =
       cmd->add_option("--ref-departure-frame", o.ref_departure_frame,
                       "stepping bench: on (default) sends REF_ANGLE at once when the table starts moving; off sends "
                       "only cyclically and on arrival, as many real encoders do")
           ->check(CLI::IsMember({"on", "off"}));
-  f.noise = cmd->add_option("--noise", o.noise, "white noise sigma (counts)");
-  f.adc_bits = cmd->add_option("--adc-bits", o.adc_bits, "ADC resolution, 2..16 bits");
-  f.offset_x = cmd->add_option("--offset-x", o.offset_x, "X offset (counts)");
-  f.offset_y = cmd->add_option("--offset-y", o.offset_y, "Y offset (counts)");
-  f.amplitude_x = cmd->add_option("--amplitude-x", o.amplitude_x, "X amplitude (counts)");
-  f.amplitude_y = cmd->add_option("--amplitude-y", o.amplitude_y, "Y amplitude (counts)");
-  f.phase_x = cmd->add_option("--phase-x", o.phase_x, "phi_x (deg)");
-  f.phase_y = cmd->add_option("--phase-y", o.phase_y, "phi_y (deg); delta-phi = phi_y - phi_x");
-  f.temperature = cmd->add_option("--temperature", o.temperature_c, "constant temperature (degC)");
+  f.noise = cmd->add_option("--noise", o.noise, "white noise sigma (counts)")
+      ->check(in_range(0, 1e5));
+  f.adc_bits = cmd->add_option("--adc-bits", o.adc_bits, "ADC resolution, 2..16 bits")
+      ->check(in_range(2, 16));
+  f.offset_x = cmd->add_option("--offset-x", o.offset_x, "X offset (counts)")
+      ->check(in_range(-1e6, 1e6));
+  f.offset_y = cmd->add_option("--offset-y", o.offset_y, "Y offset (counts)")
+      ->check(in_range(-1e6, 1e6));
+  f.amplitude_x = cmd->add_option("--amplitude-x", o.amplitude_x, "X amplitude (counts)")
+      ->check(in_range(0, 1e6));
+  f.amplitude_y = cmd->add_option("--amplitude-y", o.amplitude_y, "Y amplitude (counts)")
+      ->check(in_range(0, 1e6));
+  f.phase_x = cmd->add_option("--phase-x", o.phase_x, "phi_x (deg)")
+      ->check(in_range(-360, 360));
+  f.phase_y = cmd->add_option("--phase-y", o.phase_y, "phi_y (deg); delta-phi = phi_y - phi_x")
+      ->check(in_range(-360, 360));
+  f.temperature = cmd->add_option("--temperature", o.temperature_c, "constant temperature (degC)")
+      ->check(in_range(-273.15, 1000));
   cmd->add_option("--fault", o.faults,
                   "inject a fault: KIND@AT[:COUNT][/EVERY[*N]], KIND one of bad_crc, counter_gap, repeated, dropped,\n"
                   "stuck, saturated, magnet_loss (repeatable)");

@@ -5,6 +5,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <cstdlib>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -25,6 +29,31 @@ class CliError : public std::runtime_error {
  private:
   Error error_;
 };
+
+// Every numeric flag has a range: a finite number in [lo, hi], else CLI11 refuses it naming the
+// flag, a usage error (exit 2). NaN and infinities never pass, so
+// no unchecked value reaches a float-to-integer cast.
+//   cmd->add_option("--stats", flags.stats_s, "...")->check(in_range(0, 86400));
+[[nodiscard]] inline CLI::Validator in_range(double lo, double hi) {
+  std::string description = "in [" + CLI::detail::to_string(lo) + ", " + CLI::detail::to_string(hi) + "]";
+  return CLI::Validator(
+      [lo, hi, description](std::string& input) -> std::string {
+        char* end = nullptr;
+        const double value = std::strtod(input.c_str(), &end);
+        if (input.empty() || end != input.c_str() + input.size() || !std::isfinite(value))
+          return "'" + input + "' is not a finite number";
+        if (value >= lo && value <= hi) return {};
+        return "'" + input + "' must be " + description;
+      },
+      description);
+}
+
+// A failed write to stdout (errno `error`): the reader went away (EPIPE: a normal stop, exit 0,
+// nothing printed) or an I/O error (exit 3).
+[[nodiscard]] inline Error stdout_write_error(int error, const std::string& command) {
+  if (error == EPIPE) return Error::output_closed(command + ": stdout: the reader went away");
+  return Error::io(command + ": stdout: " + std::strerror(error));
+}
 
 // What a command's callback reports when it returns: nothing for success, else the kind of the
 // trouble it counted and survived (malformed lines skipped while the rest was processed).

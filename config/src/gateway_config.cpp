@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -26,22 +27,26 @@ struct IntKey {
   int SensorConfig::*member;
   Range range;
 };
-constexpr double kMaxPeriodMs = 60'000.0;  // a minute: longer is no cycle of a CAN frame
+// A period: 0 (from the DBC's GenMsgCycleTime), else from 0.1 ms (an 8-byte classic frame takes
+// ~0.11 ms at 1 Mbit/s: no bus carries a shorter cycle, and a timer that fires faster would only
+// spin) to a minute (longer is no cycle of a CAN frame).
+constexpr Range kPeriodMs = Range::zero_or(0.1, 60'000.0);
 const DoubleKey kDoubleKeys[] = {
-    {"cycle_ms", &SensorConfig::cycle_ms, Range::closed(0, kMaxPeriodMs)},
+    {"cycle_ms", &SensorConfig::cycle_ms, kPeriodMs},
     {"stale_timeout_cycles", &SensorConfig::stale_timeout_cycles, Range::open_closed(0, 1000)},
-    {"input_cycle_ms", &SensorConfig::input_cycle_ms, Range::closed(0, kMaxPeriodMs)},
+    {"input_cycle_ms", &SensorConfig::input_cycle_ms, kPeriodMs},
     {"rate_window_ms", &SensorConfig::rate_window_ms, Range::open_closed(0, 10'000)},
     {"max_rate_deg_s", &SensorConfig::max_rate_deg_s, Range::open_closed(0, 1e9)},
     {"step_tolerance_deg", &SensorConfig::step_tolerance_deg, Range::closed(0, 360)},
     {"radius_min", &SensorConfig::radius_min, Range::open_closed(0, 100)},
     {"radius_max", &SensorConfig::radius_max, Range::open_closed(0, 100)},
     {"default_temperature_c", &SensorConfig::default_temperature_c, Range::closed(-273.15, 1000)},
-    {"online_persist_interval_s", &SensorConfig::online_persist_interval_s, Range::closed(0, 1e7)},
+    // 0 would post a store write after every frame.
+    {"online_persist_interval_s", &SensorConfig::online_persist_interval_s, Range::closed(0.01, 1e7)},
     {"set_zero_max_rate_deg_s", &SensorConfig::set_zero_max_rate_deg_s, Range::closed(0, 1e9)},
     {"input_error_hold_ms", &SensorConfig::input_error_hold_ms, Range::closed(0, 1e7)},
-    {"status_cycle_ms", &SensorConfig::status_cycle_ms, Range::closed(0, kMaxPeriodMs)},
-    {"params_cycle_ms", &SensorConfig::params_cycle_ms, Range::closed(0, kMaxPeriodMs)},
+    {"status_cycle_ms", &SensorConfig::status_cycle_ms, kPeriodMs},
+    {"params_cycle_ms", &SensorConfig::params_cycle_ms, kPeriodMs},
 };
 const IntKey kIntKeys[] = {
     {"number", &SensorConfig::number, Range::closed(1, kMaxSensors)},
@@ -71,17 +76,53 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
   if (!(sensor.radius_min < sensor.radius_max)) reader.fail(table, kRadiusOrder);
 }
 
-constexpr Range kStatsInterval = Range::closed(0, 86'400);
+constexpr Range kStatsIntervalRange = Range::closed(0, kMaxStatsIntervalS);
+
+// A string key's check: the reason it is refused, or nothing.
+using StringCheck = std::optional<std::string> (*)(std::string_view value);
+
+std::optional<std::string> check_interface(std::string_view name) {
+  if (name.empty() || name.size() > kMaxInterfaceName) return fmt::format("must be 1 to {} characters", kMaxInterfaceName);
+  for (const char c : name) {
+    if (c == '/' || c == ':' || c <= ' ' || c > '~') return "must be an interface name (no '/', ':', spaces or control characters)";
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> check_store_path(std::string_view path) {
+  if (path.empty()) return "must name a file";
+  return std::nullopt;
+}
+
+std::optional<std::string> check_log_level(std::string_view level) {
+  for (const std::string_view known : kLogLevels)
+    if (level == known) return std::nullopt;
+  return "must be one of " + log_level_names();
+}
+
+struct StringKey {
+  std::string_view name;
+  std::string GatewayConfig::*member;
+  StringCheck check;  // nullptr: any string
+};
+const StringKey kStringKeys[] = {
+    {"dbc", &GatewayConfig::dbc_path, nullptr},  // empty: the embedded anglegw.dbc
+    {"iface_in", &GatewayConfig::iface_in, check_interface},
+    {"iface_out", &GatewayConfig::iface_out, check_interface},
+    {"calib", &GatewayConfig::calib_path, check_store_path},
+    {"log_level", &GatewayConfig::log_level, check_log_level},
+};
 
 void read_gateway(TomlReader& reader, const toml::table& gateway, GatewayConfig& config) {
   reader.check_keys(gateway, "gateway",
                     {"dbc", "iface_in", "iface_out", "calib", "stats_interval_s", "log_level", "strict_dbc"});
-  reader.read(gateway, "dbc", config.dbc_path);
-  reader.read(gateway, "iface_in", config.iface_in);
-  reader.read(gateway, "iface_out", config.iface_out);
-  reader.read(gateway, "calib", config.calib_path);
-  reader.read(gateway, "stats_interval_s", config.stats_interval_s, kStatsInterval);
-  reader.read(gateway, "log_level", config.log_level);
+  for (const StringKey& key : kStringKeys) {
+    reader.read(gateway, key.name, config.*key.member);
+    if (key.check == nullptr) continue;
+    if (const auto why = key.check(config.*key.member); why && gateway.get(key.name) != nullptr)
+      reader.fail_key(*gateway.get(key.name), key.name, *why);
+  }
+  reader.read(gateway, "stats_interval_s", config.stats_interval_s, kStatsIntervalRange);
   reader.read(gateway, "strict_dbc", config.strict_dbc);
 }
 
@@ -117,6 +158,26 @@ Result<void, Error> validate(const SensorConfig& sensor) {
   }
   if (!(sensor.radius_min < sensor.radius_max)) {
     return unexpected(Error::bad_data(fmt::format("sensor {}: {}", sensor.number, kRadiusOrder)));
+  }
+  return {};
+}
+
+std::string log_level_names() {
+  std::string names;
+  for (const std::string_view level : kLogLevels) names += (names.empty() ? "" : ", ") + std::string(level);
+  return names;
+}
+
+Result<void, Error> validate(const GatewayConfig& config) {
+  for (const StringKey& key : kStringKeys) {
+    if (key.check == nullptr) continue;
+    if (const auto why = key.check(config.*key.member))
+      return unexpected(Error::bad_data(fmt::format("[gateway] '{}' {}", key.name, *why)));
+  }
+  if (!std::isfinite(config.stats_interval_s) || !kStatsIntervalRange.contains(config.stats_interval_s))
+    return unexpected(Error::bad_data("[gateway] 'stats_interval_s' must be " + kStatsIntervalRange.describe()));
+  for (const SensorConfig& sensor : config.sensors) {
+    if (auto valid = validate(sensor); !valid) return valid;
   }
   return {};
 }

@@ -8,6 +8,11 @@
 namespace anglegw::config {
 
 std::string Range::describe() const {
+  if (or_zero) {
+    Range rest = *this;
+    rest.or_zero = false;
+    return "0 or " + rest.describe();
+  }
   const bool no_max = max == std::numeric_limits<double>::max();
   const bool no_min = min == -std::numeric_limits<double>::max();
   if (no_max && no_min) return "finite";
@@ -76,7 +81,8 @@ void TomlReader::read(const toml::table& table, std::string_view key, std::strin
 void TomlReader::read(const toml::table& table, std::string_view key, bool& out) {
   const toml::node* node = table.get(key);
   if (node == nullptr) return;
-  if (const auto value = node->value<bool>()) out = *value;
+  // as_boolean, not value<bool>: toml++ would take an integer (1) for a boolean.
+  if (const auto* value = node->as_boolean()) out = value->get();
   else fail_key(*node, key, "must be true or false");
 }
 

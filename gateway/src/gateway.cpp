@@ -56,6 +56,7 @@ std::optional<FdOutput> fd_output(const config::Binding& binding) {
 }  // namespace
 
 Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
+  if (auto valid = config::validate(config); !valid) return unexpected(valid.error());
   Build build;
   build.config = config;
   auto binding = config::bind(config);

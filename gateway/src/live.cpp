@@ -441,6 +441,10 @@ void EventLoop::print_stats() {
 }  // namespace
 
 Result<LiveSummary, Error> run_live(Gateway& gateway, const LiveOptions& options) {
+  if (!(options.duration_s >= 0 && options.duration_s <= kMaxLiveDurationS)) {  // NaN too
+    gateway.flush_stores();
+    return unexpected(Error::usage("duration must be in [0, 1e8] s"));
+  }
   auto loop = EventLoop::create(gateway, options);
   if (!loop) {
     gateway.flush_stores();

@@ -20,6 +20,8 @@ constexpr double kPersistAngleStepDeg = 30.0;
 // Both modes work in whole microseconds (candump resolution): live and replay agree.
 std::int64_t to_microsecond_grid(std::int64_t timestamp_ns) { return timestamp_ns / 1000 * 1000; }
 
+// Periods and durations come from a validated configuration (config::validate: finite, within
+// their ranges), so these casts are defined; whole microseconds (see docs/configuration.md).
 std::int64_t period_ns(double configured_ms, const protocol::BoundMessage* message) {
   if (configured_ms > 0) return static_cast<std::int64_t>(configured_ms * 1e6);
   if (message && message->message && message->message->cycle_time_ms && *message->message->cycle_time_ms > 0) {

@@ -122,5 +122,62 @@ TEST(Config, EverySensorKeyHasARangeInFilesAndInCode) {
   EXPECT_NE(stats.error().message.find("'stats_interval_s' must be"), std::string::npos);
 }
 
+// Seen: `log_level = "verbose"` turned all logging off; `cycle_ms` 1e-9 or 1e300 fell back to
+// 10 ms; `status_cycle_ms = 1e-6` hung the replay; `online_persist_interval_s = 0` was accepted.
+// Every [gateway] key has a type and a range too, named with file:line:col.
+TEST(Config, EveryGatewayKeyAndEveryPeriodHasARange) {
+  struct Case {
+    const char* text;
+    const char* key;
+  };
+  const Case cases[] = {
+      {"[gateway]\nlog_level = \"verbose\"\n", "log_level"},
+      {"[gateway]\nlog_level = 3\n", "log_level"},
+      {"[gateway]\niface_in = \"\"\n", "iface_in"},
+      {"[gateway]\niface_out = \"an_interface_name_too_long\"\n", "iface_out"},
+      {"[gateway]\niface_in = \"vcan0/x\"\n", "iface_in"},
+      {"[gateway]\ncalib = \"\"\n", "calib"},
+      {"[gateway]\nstats_interval_s = nan\n", "stats_interval_s"},
+      {"[gateway]\nstats_interval_s = 1e300\n", "stats_interval_s"},
+      {"[gateway]\nstrict_dbc = 1\n", "strict_dbc"},
+      {"[gateway]\ndbc = 1\n", "dbc"},
+      {"[[sensor]]\nstatus_cycle_ms = 1e-6\n", "status_cycle_ms"},
+      {"[[sensor]]\nparams_cycle_ms = 0.01\n", "params_cycle_ms"},
+      {"[[sensor]]\ncycle_ms = 1e-9\n", "cycle_ms"},
+      {"[[sensor]]\ncycle_ms = 1e300\n", "cycle_ms"},
+      {"[[sensor]]\ncycle_ms = nan\n", "cycle_ms"},
+      {"[[sensor]]\ninput_cycle_ms = 1e-9\n", "input_cycle_ms"},
+      {"[[sensor]]\nonline_persist_interval_s = 0.0\n", "online_persist_interval_s"},
+      {"[[sensor]]\nonline_persist_interval_s = inf\n", "online_persist_interval_s"},
+      {"[[sensor]]\nset_zero_max_rate_deg_s = nan\n", "set_zero_max_rate_deg_s"},
+      {"[[sensor]]\ninput_error_hold_ms = -1.0\n", "input_error_hold_ms"},
+  };
+  for (const Case& c : cases) {
+    const auto parsed = parse_config(c.text, "keys.toml");
+    ASSERT_FALSE(parsed) << c.text;
+    EXPECT_NE(parsed.error().message.find("keys.toml:2:"), std::string::npos) << parsed.error().message;
+    EXPECT_NE(parsed.error().message.find(std::string("'") + c.key + "'"), std::string::npos) << parsed.error().message;
+  }
+  // The ends of the ranges pass: 0 (from the DBC) and 0.1 ms; every log level of the list.
+  EXPECT_TRUE(parse_config("[[sensor]]\nstatus_cycle_ms = 0.0\nparams_cycle_ms = 0.1\ncycle_ms = 60000.0\n", "ok.toml"));
+  for (const std::string_view level : kLogLevels)
+    EXPECT_TRUE(parse_config("[gateway]\nlog_level = \"" + std::string(level) + "\"\n", "ok.toml")) << level;
+
+  // A configuration made otherwise (flags, code) is checked the same way when a Gateway is built.
+  GatewayConfig config;
+  EXPECT_TRUE(validate(config));
+  config.log_level = "verbose";
+  const auto level = validate(config);
+  ASSERT_FALSE(level);
+  EXPECT_NE(level.error().message.find("'log_level' must be one of trace, debug"), std::string::npos)
+      << level.error().message;
+  config = GatewayConfig{};
+  config.stats_interval_s = std::nan("");
+  EXPECT_FALSE(validate(config));
+  config = GatewayConfig{};
+  config.sensors[0].status_cycle_ms = 1e-6;
+  EXPECT_FALSE(validate(config));
+}
+
 }  // namespace
 }  // namespace anglegw::config

@@ -268,18 +268,18 @@ TEST(ReloadKey, Online) {
 }
 
 TEST(ReloadKey, OnlinePersistIntervalS) {
-  // Posts to the store writer (--stats store_posts): with 0 s every online update is posted, with
+  // Posts to the store writer (--stats store_posts): with 0.01 s every online update is posted, with
   // 1e7 s only the urgent ones (turns, 30° moves).
   const Mutation rarely = [](auto& c) { sensor1(c).online_persist_interval_s = 1e7; };
   std::uint64_t posts[2] = {0, 0};
   for (const bool change : {false, true}) {
     ReloadRun run(constant(360.0, 4.0), rarely, /*calibrated=*/false, /*persist=*/true);
     auto simulator = test::make_simulator(constant(360.0, 4.0));
-    run.run(simulator, change ? Mutation([](auto& c) { sensor1(c).online_persist_interval_s = 0.0; }) : Mutation{});
+    run.run(simulator, change ? Mutation([](auto& c) { sensor1(c).online_persist_interval_s = 0.01; }) : Mutation{});
     posts[change ? 1 : 0] = nlohmann::json::parse(run.h().gateway().stats_json(0))["store_posts"].get<std::uint64_t>();
     EXPECT_GT(run.counters().online_updates, 3u);
   }
-  std::printf("store posts: %llu at 1e7 s, %llu at 0 s\n", static_cast<unsigned long long>(posts[0]),
+  std::printf("store posts: %llu at 1e7 s, %llu at 0.01 s\n", static_cast<unsigned long long>(posts[0]),
               static_cast<unsigned long long>(posts[1]));
   EXPECT_GT(posts[1], posts[0]);
 }

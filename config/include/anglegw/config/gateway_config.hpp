@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,14 @@ struct SensorConfig {
   double params_cycle_ms = 0.0;       // CALIB_PARAMS period; 0: its GenMsgCycleTime
 };
 
+// The log levels `log_level` and --log-level take (spdlog's names).
+inline constexpr std::string_view kLogLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
+[[nodiscard]] std::string log_level_names();  // "trace, debug, ..., off"
+// Longest interface name Linux allows (IFNAMSIZ - 1).
+inline constexpr std::size_t kMaxInterfaceName = 15;
+// stats_interval_s / --stats: 0 (off) or up to a day.
+inline constexpr double kMaxStatsIntervalS = 86'400.0;
+
 struct GatewayConfig {
   std::string dbc_path;  // empty: the embedded anglegw.dbc
   std::string iface_in = "vcan0";
@@ -75,6 +84,8 @@ struct GatewayConfig {
 // docs/configuration.md); the error names the sensor and the key. The TOML reader checks the same
 // ranges with file:line:col; this is for configurations made otherwise (flags, code).
 [[nodiscard]] Result<void, Error> validate(const SensorConfig& sensor);
+// The [gateway] keys (interfaces, store path, log level, stats interval) and every sensor.
+[[nodiscard]] Result<void, Error> validate(const GatewayConfig& config);
 
 // Parses a TOML file on top of `base` (keys not in the file keep base's values). Errors: kIo when
 // the file cannot be read, else kBadData with "file:line:col: message".

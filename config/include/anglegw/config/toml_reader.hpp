@@ -27,21 +27,25 @@
 
 namespace anglegw::config {
 
-// The values a numeric key accepts: [min, max], either end open when asked.
+// The values a numeric key accepts: [min, max], either end open when asked, and 0 besides when
+// 0 means "off" or "from the DBC" (a period: 0, or at least its shortest sensible value).
 struct Range {
   double min = -std::numeric_limits<double>::max();
   double max = std::numeric_limits<double>::max();
   bool min_open = false;
   bool max_open = false;
+  bool or_zero = false;
 
   [[nodiscard]] static constexpr Range any() { return {}; }
   [[nodiscard]] static constexpr Range closed(double lo, double hi) { return {lo, hi, false, false}; }
   [[nodiscard]] static constexpr Range open_closed(double lo, double hi) { return {lo, hi, true, false}; }
   [[nodiscard]] static constexpr Range at_least(double lo) { return {lo, std::numeric_limits<double>::max()}; }
+  [[nodiscard]] static constexpr Range zero_or(double lo, double hi) { return {lo, hi, false, false, true}; }
   [[nodiscard]] bool contains(double value) const noexcept {
+    if (or_zero && value == 0) return true;
     return (min_open ? value > min : value >= min) && (max_open ? value < max : value <= max);
   }
-  // "in [0, 100]", "in (0, 1e+06]", ">= 0", "finite"
+  // "in [0, 100]", "in (0, 1e+06]", ">= 0", "finite", "0 or in [0.1, 60000]"
   [[nodiscard]] std::string describe() const;
 };
 
@@ -100,8 +104,10 @@ class TomlReader {
     fail_key(*node, key, "must be one of " + names);
   }
 
- private:
+  // "'key' what" at the node's position.
   void fail_key(const toml::node& node, std::string_view key, std::string_view what);
+
+ private:
   // The value of an integer node that fits int64 (toml++ converts floats by an unchecked cast).
   [[nodiscard]] static std::optional<std::int64_t> integer_of(const toml::node& node);
 

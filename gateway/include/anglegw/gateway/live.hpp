@@ -22,11 +22,14 @@
 
 namespace anglegw::gateway {
 
+inline constexpr double kMaxLiveDurationS = 1e8;  // ~3 years
+
 struct LiveOptions {
   // SIGHUP: produces the new configuration (file + the command line's overrides). Its
   // stats_interval_s and log_level apply too.
   std::function<Result<config::GatewayConfig, Error>()> reload_config;
-  // For tests and `--duration`: stop after this many seconds (0: run until a signal).
+  // For tests and `--duration`: stop after this many seconds (0: run until a signal), at most
+  // kMaxLiveDurationS (run_live refuses anything else: a usage error).
   double duration_s = 0.0;
   // Output frames that may wait for the bus before the oldest is dropped (and counted).
   std::size_t output_queue_frames = 256;
