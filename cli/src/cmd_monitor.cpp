@@ -115,7 +115,11 @@ Outcome run_monitor(const MonitorOptions& options) {
       }
       if (options.count != 0 && printed >= options.count) break;
     }
-    std::fflush(stdout);
+    if (std::fflush(stdout) != 0) {
+      const int error = errno;
+      ::close(signal_fd);
+      throw CliError(stdout_write_error(error, "monitor"));
+    }
     if (log) {
       if (auto flushed = log->flush(); !flushed) {
         ::close(signal_fd);
@@ -131,7 +135,7 @@ Outcome run_monitor(const MonitorOptions& options) {
   std::fprintf(stderr, "anglegw monitor: %s: %llu frames received, %llu dropped by the kernel, %llu error frames\n",
                options.iface.c_str(), static_cast<unsigned long long>(c.received),
                static_cast<unsigned long long>(c.kernel_dropped), static_cast<unsigned long long>(c.error_frames));
-  if (std::fflush(stdout) != 0) throw CliError(Error::io("monitor: stdout: write failed"));
+  if (std::fflush(stdout) != 0) throw CliError(stdout_write_error(errno, "monitor"));
   return {};
 }
 

@@ -83,7 +83,7 @@ class Buffered : public DecodeOutput {
   explicit Buffered(std::FILE* out) : out_(out) { text_.reserve(kFlushAt + 4096); }
   void finish() override {
     write_out();
-    if (std::fflush(out_) != 0) throw CliError(Error::io("dbc decode: standard output: write failed"));
+    if (std::fflush(out_) != 0) throw CliError(stdout_write_error(errno, "dbc decode"));
   }
 
  protected:
@@ -92,7 +92,7 @@ class Buffered : public DecodeOutput {
   }
   void write_out() {
     if (!text_.empty() && std::fwrite(text_.data(), 1, text_.size(), out_) != text_.size())
-      throw CliError(Error::io("dbc decode: standard output: write failed"));
+      throw CliError(stdout_write_error(errno, "dbc decode"));
     text_.clear();
   }
   // The interface as JSON (or CSV) text, kept for the next frame of the same interface.

@@ -167,6 +167,7 @@ class EventLoop {
   std::int64_t armed_ns_ = -1;
   std::uint64_t queue_dropped_ = 0;
   bool running_ = true;
+  std::optional<Error> stdout_error_;  // --stats could not be written: ends the loop
   LiveSummary summary_;
 };
 
@@ -269,6 +270,7 @@ Result<LiveSummary, Error> EventLoop::run() {
 #endif
   send_queued();
   gateway_.flush_stores();
+  if (stdout_error_) return unexpected(*stdout_error_);
   return summary_;
 }
 
@@ -434,8 +436,14 @@ void EventLoop::print_stats() {
   io.send_retries = out.counters().send_retries;
   io.queue_dropped = queue_dropped_;
   io.queued = queue_.waiting().size();
-  std::printf("%s\n", gateway_.stats_json(clock_ns(CLOCK_REALTIME), &io).c_str());
-  std::fflush(stdout);
+  const bool printed = std::printf("%s\n", gateway_.stats_json(clock_ns(CLOCK_REALTIME), &io).c_str()) >= 0;
+  if (std::fflush(stdout) == 0 && printed) return;
+  // The reader went away (`| head -1`): a normal stop. Another failure stops the loop too (the
+  // counters cannot be delivered) and is the run's I/O error. Both save the stores first.
+  const int error = errno;
+  running_ = false;
+  stdout_error_ = error == EPIPE ? Error::output_closed("stdout: the reader went away")
+                                 : Error::io(std::string("stdout: ") + std::strerror(error));
 }
 
 }  // namespace

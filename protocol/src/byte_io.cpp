@@ -250,6 +250,7 @@ Result<void, Error> ByteOutput::flush() {
         if (errno == EINTR) continue;
         const int error = errno;
         used_ = 0;  // what could not be written is dropped with the error, never written twice
+        if (error == EPIPE) return unexpected(Error::output_closed(name_ + ": the reader went away"));
         return unexpected(io_error(error));
       }
       done += static_cast<std::size_t>(n);

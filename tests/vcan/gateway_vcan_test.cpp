@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <chrono>
@@ -694,6 +695,41 @@ TEST_F(GatewayVcan, WallClockStepsNeitherStopTheCyclicFramesNorLookLikeAGap) {
   const auto j = last_stats(dir_ / "gateway.out")["sensors"][0];
   EXPECT_EQ(j["resync"].get<int>(), 0) << j.dump();
   EXPECT_EQ(j["received"].get<std::size_t>(), traffic.sent);
+}
+
+// Seen: `anglegw run --stats 0.5 | head -1` and `monitor … | head -1` were killed by SIGPIPE
+// (exit 141) and the gateway did not persist its online state. A reader that goes away is a
+// normal stop: stores saved, nothing more printed, exit 0.
+TEST_F(GatewayVcan, AClosedStdoutIsANormalStopThatSavesTheState) {
+  const fs::path rc = dir_ / "run.rc", first = dir_ / "first.txt", err = dir_ / "run.err";
+  // The gateway's first --stats line comes after 1 s of sensor frames (online adaptation on): the
+  // second write finds the pipe closed.
+  const std::string gateway = "{ " + cli() + " run --iface-in vcan0 --iface-out vcan1 --calib " + store().string() +
+                              " --stats 1 2> " + err.string() + "; echo $? > " + rc.string() + "; } | head -1 > " +
+                              first.string();
+  std::thread run([&] { EXPECT_EQ(shell("timeout 60 bash -c '" + gateway + "'"), 0); });
+  settle();
+  EXPECT_EQ(simulate("--duration 4 --motion constant --speed 360"), 0) << read_text(dir_ / "simulate.out");
+  run.join();
+  EXPECT_EQ(read_text(rc), "0\n") << read_text(err);
+  const std::string line = read_text(first);
+  EXPECT_EQ(line.rfind("{", 0), 0u) << line;
+  EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1) << line;
+  for (const char* message : {"Broken pipe", "reader went away", "[error]"})
+    EXPECT_EQ(read_text(err).find(message), std::string::npos) << "no error message\n" << read_text(err);
+  ASSERT_TRUE(fs::exists(store())) << "the online state was saved at the stop\n" << read_text(err);
+  EXPECT_NE(read_text(store()).find("online"), std::string::npos) << read_text(store());
+
+  const fs::path monitor_rc = dir_ / "monitor.rc", monitor_first = dir_ / "monitor.txt";
+  const std::string monitor = "{ " + cli() + " monitor --iface vcan0 2> /dev/null; echo $? > " + monitor_rc.string() +
+                              "; } | head -1 > " + monitor_first.string();
+  std::thread watch([&] { EXPECT_EQ(shell("timeout 60 bash -c '" + monitor + "'"), 0); });
+  settle();
+  EXPECT_EQ(simulate("--duration 1"), 0) << read_text(dir_ / "simulate.out");
+  watch.join();
+  EXPECT_EQ(read_text(monitor_rc), "0\n");
+  const std::string frame_line = read_text(monitor_first);
+  EXPECT_EQ(std::count(frame_line.begin(), frame_line.end(), '\n'), 1) << frame_line;
 }
 
 // The loop's own keys apply at a SIGHUP: stats_interval_s (lines come faster) and log_level

@@ -1,10 +1,12 @@
 // Issue 14, "nothing silently wrong", through the built `anglegw`: DBCs whose values cannot
-// work (a factor of infinity or 0, a 9-byte classic message, a role's signal that does not fit)
-// and binary files quoted in messages: each gets a clear message and its exit code, none hangs
-// (every command runs under `timeout`, whose 124 would fail the test).
+// work (a factor of infinity or 0, a 9-byte classic message, a role's signal that does not fit),
+// binary files quoted in messages, and a standard output whose reader goes away: each gets a
+// clear message (or a normal stop) and its exit code, none hangs (every command runs under
+// `timeout`, whose 124 would fail the test).
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 
 #include "test_files.hpp"
@@ -106,6 +108,34 @@ TEST(BadDbc, ADirectoryAsTheDbcSaysSo) {
   const Output check = run("dbc check " + dir.path().string());
   EXPECT_EQ(check.code, 3) << check.text;
   EXPECT_NE(check.text.find(dir.path().string() + ": is a directory, not a file"), std::string::npos) << check.text;
+}
+
+// Seen: `run --replay … --output - | head -1` was killed by SIGPIPE (exit 141). A reader of
+// standard output that goes away is a normal stop (exit 0, nothing more printed); any other
+// failed write to standard output (/dev/full) is an I/O error, exit 3.
+TEST(ClosedStdout, AReaderThatGoesAwayIsANormalStopAndAFailedWriteIsExit3) {
+  TempDir dir;
+  const fs::path log = dir.path() / "in.log", rc = dir.path() / "rc", first = dir.path() / "first.txt",
+                 err = dir.path() / "err.txt";
+  ASSERT_EQ(run("simulate --duration 5 --output " + log.string()).code, 0);
+  const std::string dbc = (source_dir() / "dbc" / "anglegw.dbc").string();
+  const std::string calib = " --no-persist --calib " + (dir.path() / "calib.json").string();
+  for (const std::string& args : {"run --replay " + log.string() + " --output -" + calib,
+                                  std::string("simulate --duration 5 --output -"), "dbc decode " + dbc + " " + log.string(),
+                                  "convert " + log.string() + " -"}) {
+    const std::string command = "{ timeout 20 " + cli_path().string() + " " + args + " 2> " + err.string() +
+                                "; echo $? > " + rc.string() + "; } | head -1 > " + first.string();
+    ASSERT_EQ(shell(command), 0) << command;
+    EXPECT_EQ(read_text(rc), "0\n") << args << "\n" << read_text(err);
+    for (const char* message : {"Broken pipe", "write failed", "reader went away", "[error]"})
+      EXPECT_EQ(read_text(err).find(message), std::string::npos) << args << ": nothing more printed\n" << read_text(err);
+    const std::string line = read_text(first);
+    EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1) << args << ": " << line;
+    std::string errors;
+    const int code = shell("timeout 20 " + cli_path().string() + " " + args + " 2>&1 > /dev/full", &errors);
+    EXPECT_EQ(code, 3) << args << " > /dev/full\n" << errors;
+    EXPECT_NE(errors.find("No space left on device"), std::string::npos) << args << "\n" << errors;
+  }
 }
 
 }  // namespace

@@ -16,6 +16,9 @@ enum class ErrorKind : unsigned char {
   kBadData,  // a malformed file, frame or value: exit 1
   kUsage,    // a bad command line or a request that cannot apply: exit 2
   kIo,       // the system said no: a file or interface missing, a write failed: exit 3
+  // The reader of the output went away (EPIPE: `anglegw ... | head -1`): a normal stop, exit 0
+  // and nothing more printed, as can-utils do; the command still ends cleanly (stores saved).
+  kOutputClosed,
 };
 
 struct Error {
@@ -25,6 +28,9 @@ struct Error {
   [[nodiscard]] static Error bad_data(std::string message) { return {ErrorKind::kBadData, std::move(message)}; }
   [[nodiscard]] static Error usage(std::string message) { return {ErrorKind::kUsage, std::move(message)}; }
   [[nodiscard]] static Error io(std::string message) { return {ErrorKind::kIo, std::move(message)}; }
+  [[nodiscard]] static Error output_closed(std::string message) {
+    return {ErrorKind::kOutputClosed, std::move(message)};
+  }
   // The same error with `context: ` in front (which file, which sensor).
   [[nodiscard]] Error with_context(const std::string& context) const& { return {kind, context + ": " + message}; }
 };
@@ -32,13 +38,15 @@ struct Error {
 // "message" (the kind is for the exit code, not for people).
 inline std::ostream& operator<<(std::ostream& out, const Error& error) { return out << error.message; }
 
-// The process exit codes of the README: 0 success, 1 bad data, 2 usage, 3 I/O or system error.
+// The process exit codes of the README: 0 success (and a closed output), 1 bad data, 2 usage,
+// 3 I/O or system error.
 inline constexpr int kExitSuccess = 0;
 [[nodiscard]] constexpr int exit_code(ErrorKind kind) noexcept {
   switch (kind) {
     case ErrorKind::kBadData: return 1;
     case ErrorKind::kUsage: return 2;
     case ErrorKind::kIo: return 3;
+    case ErrorKind::kOutputClosed: return kExitSuccess;
   }
   return 1;
 }
