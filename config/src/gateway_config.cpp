@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "anglegw/common/regular_file.hpp"
 #include "anglegw/config/toml_reader.hpp"
 
 namespace anglegw::config {
@@ -196,6 +197,8 @@ Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_vie
 }
 
 Result<GatewayConfig, Error> load_config(const std::filesystem::path& path, const GatewayConfig& base) {
+  if (const auto what = not_a_regular_file(path))
+    return unexpected(Error::io(fmt::format("{}: {}", path.string(), *what)));
   std::ifstream in(path, std::ios::binary);
   if (!in) return unexpected(Error::io(fmt::format("{}: cannot open: {}", path.string(), std::strerror(errno))));
   std::ostringstream text;

@@ -12,6 +12,8 @@
 #include <cstring>
 #include <utility>
 
+#include "anglegw/common/regular_file.hpp"
+
 namespace anglegw::protocol::detail {
 namespace {
 
@@ -30,14 +32,16 @@ Result<ByteInput, Error> ByteInput::open(const std::string& path) {
     in.fd_ = STDIN_FILENO;
   } else {
     in.name_ = path;
-    in.fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    // Checked before opening (a FIFO would block the open) and again on what was opened.
+    if (const auto what = not_a_regular_file(path))
+      return unexpected(Error::io(path + ": " + *what + " (a log is a file or '-')"));
+    in.fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (in.fd_ < 0) return unexpected(io_error_of(path, errno));
     in.owns_fd_ = true;
     struct stat st {};
     if (::fstat(in.fd_, &st) != 0) return unexpected(io_error_of(path, errno));
-    if (S_ISDIR(st.st_mode)) return unexpected(Error::io(path + ": is a directory, not a log file"));
-    if (S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode))
-      return unexpected(Error::io(path + ": is a device, not a log file"));
+    if (!S_ISREG(st.st_mode)) return unexpected(Error::io(path + ": is not a regular file (a log is a file or '-')"));
+    ::fcntl(in.fd_, F_SETFL, ::fcntl(in.fd_, F_GETFL) & ~O_NONBLOCK);
   }
   in.buffer_.resize(kInputBufferSize);
   return in;

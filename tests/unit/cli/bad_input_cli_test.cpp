@@ -1,8 +1,10 @@
 // Issue 14, "nothing silently wrong", through the built `anglegw`: DBCs whose values cannot
 // work (a factor of infinity or 0, a 9-byte classic message, a role's signal that does not fit),
-// binary files quoted in messages, and a standard output whose reader goes away: each gets a
-// clear message (or a normal stop) and its exit code, none hangs (every command runs under
-// `timeout`, whose 124 would fail the test).
+// binary files quoted in messages, and paths that are no regular file (a directory, a FIFO,
+// /dev/zero) as DBC, configuration and log: each gets a clear message and its exit code, none
+// hangs (every command runs under `timeout`, whose 124 would fail the test).
+
+#include <sys/stat.h>
 
 #include <gtest/gtest.h>
 
@@ -108,6 +110,37 @@ TEST(BadDbc, ADirectoryAsTheDbcSaysSo) {
   const Output check = run("dbc check " + dir.path().string());
   EXPECT_EQ(check.code, 3) << check.text;
   EXPECT_NE(check.text.find(dir.path().string() + ": is a directory, not a file"), std::string::npos) << check.text;
+}
+
+// Seen: a directory as the DBC said "file too large (9223372036854775807 bytes)"; a store or log
+// that is a FIFO hung; /dev/zero was read until memory ran out. Every DBC, configuration and log
+// path that is not a regular file (logs: or '-') is refused at once, saying what it is (exit 3).
+TEST(OddPaths, DirectoriesFifosAndDevicesAreRefusedAtOnceSayingWhatTheyAre) {
+  TempDir dir;
+  const fs::path fifo = dir.path() / "fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string calib = " --no-persist --calib " + (dir.path() / "calib.json").string();
+  struct Case {
+    fs::path path;
+    const char* what;
+  };
+  const Case cases[] = {{dir.path(), "is a directory"}, {fifo, "is a FIFO"}, {"/dev/zero", "is a device"}};
+  for (const Case& c : cases) {
+    const std::string p = c.path.string();
+    for (const std::string& args :
+         {"dbc check " + p, "dbc decode " + p + " /dev/null", "run --dbc " + p + " --replay /dev/null --output -" + calib,
+          "run --config " + p + " --replay /dev/null --output -" + calib, "run --replay " + p + " --output -" + calib,
+          "convert " + p + " " + (dir.path() / "out.log").string(),
+          "dbc decode " + (source_dir() / "dbc" / "anglegw.dbc").string() + " " + p}) {
+      const Output o = run(args);
+      EXPECT_EQ(o.code, 3) << args << "\n" << o.text;
+      EXPECT_NE(o.text.find(p + ": " + c.what), std::string::npos) << args << "\n" << o.text;
+    }
+  }
+  // Standard input stays a log: '-' reads it, whatever it is.
+  EXPECT_EQ(shell("printf '' | timeout 20 " + cli_path().string() + " run --replay - --output /dev/null" + calib +
+                  " 2>/dev/null"),
+            0);
 }
 
 // Seen: `run --replay … --output - | head -1` was killed by SIGPIPE (exit 141). A reader of

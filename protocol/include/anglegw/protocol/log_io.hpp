@@ -74,7 +74,8 @@ struct LogReadOptions {
 
 class LogReader {
  public:
-  // `path` "-" reads standard input. Directories and devices are refused.
+  // `path` "-" reads standard input; any other path must be a regular file: a directory, FIFO,
+  // device or socket is refused before it is opened (an I/O error saying what it is).
   [[nodiscard]] static Result<LogReader, Error> open(const std::string& path, const LogReadOptions& options = {});
   // Reads `bytes` (tests, fuzzers); `name` is used in messages.
   [[nodiscard]] static Result<LogReader, Error> from_bytes(std::string bytes, std::string name,
