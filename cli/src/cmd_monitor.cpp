@@ -115,7 +115,11 @@ Outcome run_monitor(const MonitorOptions& options) {
       }
       if (options.count != 0 && printed >= options.count) break;
     }
-    std::fflush(stdout);
+    if (std::fflush(stdout) != 0) {
+      const int error = errno;
+      ::close(signal_fd);
+      throw CliError(stdout_write_error(error, "monitor"));
+    }
     if (log) {
       if (auto flushed = log->flush(); !flushed) {
         ::close(signal_fd);
@@ -131,7 +135,7 @@ Outcome run_monitor(const MonitorOptions& options) {
   std::fprintf(stderr, "anglegw monitor: %s: %llu frames received, %llu dropped by the kernel, %llu error frames\n",
                options.iface.c_str(), static_cast<unsigned long long>(c.received),
                static_cast<unsigned long long>(c.kernel_dropped), static_cast<unsigned long long>(c.error_frames));
-  if (std::fflush(stdout) != 0) throw CliError(Error::io("monitor: stdout: write failed"));
+  if (std::fflush(stdout) != 0) throw CliError(stdout_write_error(errno, "monitor"));
   return {};
 }
 
@@ -142,7 +146,8 @@ void register_monitor(CLI::App& app, Outcome& outcome) {
       "Print frames received on a CAN interface (candump -L format, or --json lines), or write them to a log "
       "(--output: candump, ASC or BLF)");
   command->add_option("--iface", options->iface, "CAN interface, e.g. vcan0")->required();
-  command->add_option("--count", options->count, "Stop after N frames (default: until SIGINT/SIGTERM)");
+  command->add_option("--count", options->count, "Stop after N frames (default: until SIGINT/SIGTERM)")
+      ->check(in_range(0, 1e15));
   command->add_flag("--json", options->json, "One JSON object per frame");
   command->add_option("--output", options->output,
                       "write the frames to this log instead of printing them ('-' = stdout; .asc and .blf names write "

@@ -98,6 +98,10 @@ void run_command(const RunFlags& flags) {
     auto summary = gateway::run_replay(*gw.value(), options);
     if (!summary) throw cli_error(summary.error(), "replay");
     for (const auto& error : summary->first_errors) spdlog::warn("{}", error);
+    for (const auto& note : summary->first_time_notes) spdlog::warn("replay: {}", note);
+    if (summary->time_jumps > 0 || summary->backward_timestamps > 0)
+      spdlog::warn("replay: {} time jumps forward, {} records dated before the previous one", summary->time_jumps,
+                   summary->backward_timestamps);
     // Skipped records and lines are never silent: the count goes out at warning level.
     const auto level = summary->malformed_lines > 0 || summary->skipped_lines > 0 ? spdlog::level::warn : spdlog::level::info;
     spdlog::log(level, "replay: {}: {}; {} output frames", flags.replay, summary->input_summary, summary->output_frames);
@@ -142,8 +146,10 @@ void register_run(CLI::App& app, Outcome& /*outcome: success or an exception*/) 
   run->add_flag("--merge", flags->merge, "replay: write the input frames too");
   add_log_input_options(*run, flags->log);
   add_log_output_options(*run, flags->log, false);
-  run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds");
-  run->add_option("--duration", flags->duration_s, "live: stop after S seconds");
+  run->add_option("--stats", flags->stats_s, "print counters as one JSON line every S seconds")
+      ->check(in_range(0, config::kMaxStatsIntervalS));
+  run->add_option("--duration", flags->duration_s, "live: stop after S seconds")
+      ->check(in_range(0, gateway::kMaxLiveDurationS));
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
   run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));

@@ -74,7 +74,8 @@ struct LogReadOptions {
 
 class LogReader {
  public:
-  // `path` "-" reads standard input. Directories and devices are refused.
+  // `path` "-" reads standard input; any other path must be a regular file: a directory, FIFO,
+  // device or socket is refused before it is opened (an I/O error saying what it is).
   [[nodiscard]] static Result<LogReader, Error> open(const std::string& path, const LogReadOptions& options = {});
   // Reads `bytes` (tests, fuzzers); `name` is used in messages.
   [[nodiscard]] static Result<LogReader, Error> from_bytes(std::string bytes, std::string name,
@@ -93,6 +94,8 @@ class LogReader {
   [[nodiscard]] std::size_t malformed() const;  // malformed records skipped (skip_malformed)
   [[nodiscard]] std::size_t skipped() const;    // comments, unknown events and objects skipped
   [[nodiscard]] const std::vector<std::string>& first_errors() const;  // up to 10 "file:line:col: reason"
+  // Where the last record came from, for messages: "file:line" (text logs), "file: record N" (BLF).
+  [[nodiscard]] std::string location() const;
   // "12 records, 3 comments and other events skipped, 1 malformed record skipped" (the nonzero parts).
   [[nodiscard]] std::string summary() const;
 
