@@ -141,6 +141,7 @@ std::string serialize_calibration(const SensorCalibration& c) {
   doc["turn_count"] = c.turn_count;
   doc["angle_deg"] = c.angle_deg;
   doc["has_turn_state"] = c.has_turn_state;
+  doc["clean_stop"] = c.clean_stop;
   doc["radius_band"] = {{"min", c.radius_band.min}, {"max", c.radius_band.max}};
   doc["harmonic_correction"] = c.harmonic_correction;
   json eol = json::array();
@@ -190,6 +191,8 @@ Result<SensorCalibration, CalibError> parse_calibration(std::string_view input) 
     c.angle_deg = number(doc, "angle_deg", -1e7, 1e7);
     c.has_turn_state = doc.contains("has_turn_state") && doc.at("has_turn_state").is_boolean() &&
                        doc.at("has_turn_state").get<bool>();
+    // Absent in stores of earlier versions: they cannot say the gateway stopped cleanly.
+    c.clean_stop = doc.contains("clean_stop") && doc.at("clean_stop").is_boolean() && doc.at("clean_stop").get<bool>();
     if (!doc.contains("radius_band")) bad("missing \"radius_band\"");
     c.radius_band.min = number(doc.at("radius_band"), "min", 0.0, 100.0);
     c.radius_band.max = number(doc.at("radius_band"), "max", 0.0, 100.0);

@@ -56,7 +56,7 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
                      "input_cycle_ms", "rate_window_ms", "max_rate_deg_s", "step_tolerance_deg", "stuck_frames",
                      "radius_min", "radius_max", "default_temperature_c", "online", "online_persist_interval_s",
                      "commands_enabled", "set_zero_max_rate_deg_s", "input_error_hold_ms", "counter_max_delta",
-                     "turn_unknown_policy", "status_cycle_ms", "params_cycle_ms"});
+                     "turn_unknown_policy", "restore_turn_after_clean_stop", "status_cycle_ms", "params_cycle_ms"});
   for (const IntKey& key : kIntKeys) reader.read(table, key.name, sensor.*key.member, key.range);
   for (const DoubleKey& key : kDoubleKeys) reader.read(table, key.name, sensor.*key.member, key.range);
   reader.read(table, "enabled", sensor.enabled);
@@ -66,6 +66,7 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
   reader.read_enum(table, "online", sensor.online,
                    {{"rls", OnlineMethod::kRls}, {"minmax", OnlineMethod::kMinMax}, {"off", OnlineMethod::kOff}});
   reader.read(table, "commands_enabled", sensor.commands_enabled);
+  reader.read(table, "restore_turn_after_clean_stop", sensor.restore_turn_after_clean_stop);
   reader.read_enum(table, "turn_unknown_policy", sensor.turn_unknown_policy,
                    {{"hold", TurnUnknownPolicy::kHold}, {"reset", TurnUnknownPolicy::kReset}});
   if (!(sensor.radius_min < sensor.radius_max)) reader.fail(table, kRadiusOrder);

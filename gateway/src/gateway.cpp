@@ -94,6 +94,7 @@ Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayCon
   gateway->log_ = std::move(log);
   gateway->persist_ = persist;
   gateway->install(std::move(built.value()));
+  gateway->write_start_records();
   return gateway;
 }
 
@@ -169,16 +170,28 @@ void Gateway::persist(std::int64_t now_ns) noexcept {
   }
 }
 
-void Gateway::flush_stores() {
-  if (unflushed_) write_stores();
+void Gateway::write_start_records() {
+  if (!store_writer_) return;
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    if (store_writer_->save_now(i, pipelines_[i].calibration_for_store())) continue;
+    log_(store_paths_[i].string() + ": cannot record that a gateway holds the store; sensor " +
+             std::to_string(pipelines_[i].sensor_number()) + " does not trust a stored turn",
+         true);
+    pipelines_[i].distrust_turn();
+  }
+  unflushed_ = true;  // a stop before any frame still writes the clean-stop record
 }
 
-void Gateway::write_stores() {
+void Gateway::flush_stores() {
+  if (unflushed_) write_stores(true);
+}
+
+void Gateway::write_stores(bool clean_stop) {
   unflushed_ = false;
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
-    // The current state, not the last posted snapshot (which lags the angle by up to 30°).
-    store_writer_->replace(i, pipelines_[i].calibration_for_store());
+    // The current state, not the last posted snapshot (which lags the angle).
+    store_writer_->replace(i, pipelines_[i].calibration_for_store(clean_stop));
     posted_generation_[i] = pipelines_[i].persist_state().generation;
   }
   store_writer_->flush();
@@ -212,7 +225,7 @@ Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool ou
     }
   }
   install(std::move(built.value()));
-  write_stores();  // the state under the new configuration (and store paths), at once
+  write_stores(false);  // the state under the new configuration (and store paths), at once
   return {};
 }
 

@@ -57,9 +57,15 @@ Result<SensorPipeline, Error> SensorPipeline::create(const config::SensorConfig&
   state.calibration = std::move(calibration.value());
   if (stored) {
     state.angle.zero_offset_deg = stored->zero_offset_deg;
+    // A gateway held this store before: its turn is trusted only after a clean stop, and only
+    // when the configuration opts in (one sensor cannot see whole turns made while it was off).
     if (stored->has_turn_state) {
-      state.angle.tracker.restore({stored->turn_count, stored->angle_deg});
-      state.angle.last_persisted_angle_deg = stored->angle_deg;
+      if (config.restore_turn_after_clean_stop && stored->clean_stop) {
+        state.angle.tracker.restore({stored->turn_count, stored->angle_deg});
+        state.angle.last_persisted_angle_deg = stored->angle_deg;
+      } else {
+        state.angle.tracker.mark_unknown();
+      }
     }
   }
   pipeline.apply_configuration();
@@ -400,14 +406,15 @@ void SensorPipeline::mark_persist(bool urgent) noexcept {
   }
 }
 
-calib::SensorCalibration SensorPipeline::calibration_for_store() const {
+calib::SensorCalibration SensorPipeline::calibration_for_store(bool clean_stop) const {
   const AngleState& a = state_.angle;
   calib::SensorCalibration calibration = state_.calibration.stored();
   const TurnState turn = a.tracker.state();
   calibration.turn_count = turn.turn_count;
   calibration.angle_deg = turn.angle_deg;
   calibration.zero_offset_deg = a.zero_offset_deg;
-  calibration.has_turn_state = a.tracker.has_angle();
+  calibration.has_turn_state = true;  // a gateway held the store: it is no longer fresh from calibrate
+  calibration.clean_stop = clean_stop && a.tracker.has_angle() && !a.tracker.turn_unknown() && !a.turn_reset_unpublished;
   calibration.radius_band = {config_.radius_min, config_.radius_max};
   if (state_.calibration.has_corrector()) calibration.online = state_.calibration.online();
   if (!state_.calibration.has_eol()) calibration.eol.clear();

@@ -39,6 +39,7 @@ void StoreWriter::post(std::size_t index, const PersistState& state) {
     if (state.generation == slot.written_generation && !slot.dirty) return;
     slot.pending = state;
     slot.dirty = true;
+    slot.replaced = false;  // the running state, merged into the content: no clean stop
   }
   wake_.notify_one();
 }
@@ -53,6 +54,7 @@ void StoreWriter::replace(std::size_t index, const calib::SensorCalibration& cal
     slot.pending.zero_offset_deg = calibration.zero_offset_deg;
     slot.pending.online = calibration.online;
     slot.dirty = true;
+    slot.replaced = true;
   }
   wake_.notify_one();
 }
@@ -79,8 +81,16 @@ bool StoreWriter::save_now(std::size_t index, const calib::SensorCalibration& ca
   Slot& slot = slots_.at(index);
   slot.content = calibration;
   slot.dirty = false;
-  const auto error = write_file(slot.path, slot.content);
+  slot.replaced = false;
+  const std::filesystem::path path = slot.path;
+  busy_ = true;  // the worker waits; the mutex is free for writes()/failures() meanwhile
+  lock.unlock();
+  const auto error = write_file(path, calibration);
+  lock.lock();
+  busy_ = false;
   count(error);
+  idle_.notify_all();
+  wake_.notify_one();
   return !error;
 }
 
@@ -109,6 +119,7 @@ void StoreWriter::run() {
   std::unique_lock lock(mutex_);
   for (;;) {
     wake_.wait(lock, [this] {
+      if (busy_) return false;  // save_now() is writing on the caller's thread
       if (stopping_) return true;
       for (const Slot& slot : slots_)
         if (slot.dirty) return true;
@@ -118,11 +129,15 @@ void StoreWriter::run() {
     for (Slot& slot : slots_) {
       if (!slot.dirty) continue;
       slot.dirty = false;
-      slot.content.turn_count = slot.pending.turn_count;
-      slot.content.angle_deg = slot.pending.angle_deg;
-      slot.content.has_turn_state = true;
-      slot.content.zero_offset_deg = slot.pending.zero_offset_deg;
-      slot.content.online = slot.pending.online;
+      if (!slot.replaced) {
+        slot.content.turn_count = slot.pending.turn_count;
+        slot.content.angle_deg = slot.pending.angle_deg;
+        slot.content.has_turn_state = true;
+        slot.content.clean_stop = false;
+        slot.content.zero_offset_deg = slot.pending.zero_offset_deg;
+        slot.content.online = slot.pending.online;
+      }
+      slot.replaced = false;
       slot.written_generation = slot.pending.generation;
       calib::SensorCalibration content = slot.content;
       busy_ = true;

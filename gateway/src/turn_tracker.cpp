@@ -27,6 +27,12 @@ void TurnTracker::mark_gap() {
   if (has_angle_) check_pending_ = true;
 }
 
+void TurnTracker::mark_unknown() {
+  has_angle_ = true;
+  check_pending_ = false;
+  unknown_ = true;
+}
+
 void TurnTracker::rebase(double single_deg) {
   angle_deg_ = wrap_angle_deg(single_deg);
   single_deg_ = angle_deg_;

@@ -344,6 +344,7 @@ TEST_F(GatewayVcan, CalibratedSensorFollowsTheTruthAndReplayEqualsLive) {
   auto stored = anglegw::calib::load_calibration(store());
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_TRUE(stored->calibration.has_turn_state);
+  EXPECT_TRUE(stored->calibration.clean_stop) << "SIGTERM is a clean stop";
   EXPECT_NEAR(stored->calibration.angle_deg, run.angles.back().angle_deg, 0.002) << "store flushed at SIGTERM";
 
   // The recorded input replayed offline (from the store as it was) gives the same payloads.

@@ -1,8 +1,9 @@
 // Multi-turn state across restarts and input gaps, in process: gateway A sweeps the wheel over
-// more than two turns and is shut down; gateway B starts from the same calibration store. The
-// stored turn is used only when the new angle lies within ±90° of the stored one; otherwise
-// TURN_UNKNOWN = 1 and ANGLE_VALID = 0 until SET_ZERO (or the reset policy). A wrong turn is never
-// published as valid.
+// more than two turns and stops cleanly; gateway B starts from the same calibration store with
+// restore_turn_after_clean_stop. The stored turn is used only when the new angle lies within ±90°
+// of the stored one; otherwise TURN_UNKNOWN = 1 and ANGLE_VALID = 0 until SET_ZERO (or the reset
+// policy). Without the option, and after any unclean stop (turn_kill_loop_test.cpp), the turn is
+// never restored. A wrong turn is never published as valid.
 
 #include <gtest/gtest.h>
 
@@ -28,6 +29,7 @@ constexpr double kSweepEndDeg = 2.3 * 360.0;                // 828°: turn 2, 10
 config::GatewayConfig config_in(const test::TempDir& dir) {
   config::GatewayConfig config;
   config.calib_path = (dir.path() / "calib.json").string();
+  config.sensors[0].restore_turn_after_clean_stop = true;
   return config;
 }
 
@@ -72,6 +74,42 @@ double run_gateway_a(const test::TempDir& dir, bool flush = true) {
   EXPECT_NEAR(last.angle_deg, kSweepEndDeg, 0.1) << "A followed the sweep over the turns";
   if (flush) a.gateway().flush_stores();
   return last.angle_deg;
+}
+
+TEST(Restart, WithoutTheOptionACleanStopRestoresNoTurn) {
+  test::TempDir dir;
+  run_gateway_a(dir);
+  auto stored = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_TRUE(stored->calibration.clean_stop);
+  auto simulator = make_simulator(rest_at(kSweepEndDeg, kEpochB, 0.3, 48));
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].restore_turn_after_clean_stop = false;
+  GatewayHarness b(config);
+  ASSERT_TRUE(b.ok());
+  b.run(simulator);
+  ASSERT_EQ(b.angles[0].size(), 300u);
+  for (const auto& a : b.angles[0]) {
+    ASSERT_TRUE(a.turn_unknown);
+    ASSERT_FALSE(a.valid);
+  }
+}
+
+TEST(Restart, TheStartRecordSaysNoCleanStopUntilTheStop) {
+  test::TempDir dir;
+  run_gateway_a(dir);
+  GatewayHarness b(config_in(dir));
+  ASSERT_TRUE(b.ok());
+  auto running = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(running) << running.error().message;
+  EXPECT_FALSE(running->calibration.clean_stop) << "written before B's first frame: kill -9 now restores nothing";
+  EXPECT_TRUE(running->calibration.has_turn_state);
+  EXPECT_EQ(running->calibration.eol.size(), 1u);
+  b.gateway().flush_stores();
+  auto stopped = calib::load_calibration(store_of(dir));
+  ASSERT_TRUE(stopped) << stopped.error().message;
+  EXPECT_TRUE(stopped->calibration.clean_stop) << "B stopped before any frame: A's turn is still good";
+  EXPECT_EQ(stopped->calibration.turn_count, 2);
 }
 
 TEST(Restart, StoreHoldsTheTurnStateAfterShutdown) {
@@ -286,14 +324,14 @@ TEST(Restart, SetZeroWhileTurningFastWithTheTurnUnknownIsRefused) {
 }
 
 TEST(Restart, ShutdownWithoutExplicitFlushStillContinues) {
-  // The store writer is told of every turn change and every 30° of travel at once, so even the
-  // plain destruction of gateway A leaves a turn state B can continue from.
+  // The destruction of gateway A is a clean stop too: it writes the clean-stop record.
   test::TempDir dir;
   run_gateway_a(dir, /*flush=*/false);
   auto stored = calib::load_calibration(store_of(dir));
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_EQ(stored->calibration.turn_count, 2);
-  EXPECT_NEAR(stored->calibration.angle_deg, kSweepEndDeg, 30.0 + 1.0);
+  EXPECT_TRUE(stored->calibration.clean_stop);
+  EXPECT_NEAR(stored->calibration.angle_deg, kSweepEndDeg, 0.1);
   auto simulator = make_simulator(rest_at(kSweepEndDeg, kEpochB, 0.3, 45));
   GatewayHarness b(config_in(dir));
   ASSERT_TRUE(b.ok());

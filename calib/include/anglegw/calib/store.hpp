@@ -37,6 +37,10 @@ struct SensorCalibration {
   std::int64_t turn_count = 0;   // persisted multi-turn state of the gateway
   double angle_deg = 0.0;        // multi-turn angle (before the zero offset) at the last save
   bool has_turn_state = false;   // turn_count/angle_deg were written by a gateway (not just an EOL run)
+  // The gateway that held the store stopped cleanly with a known turn and wrote turn_count/angle_deg
+  // as its last act. Every other gateway write (start, periodic, command) says false, so a store
+  // left by kill -9, a crash or a power cut never says true.
+  bool clean_stop = false;
   RadiusBand radius_band;
   bool harmonic_correction = true;
 

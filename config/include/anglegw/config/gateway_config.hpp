@@ -56,6 +56,9 @@ struct SensorConfig {
   double input_error_hold_ms = 100.0;
   int counter_max_delta = 3;
   TurnUnknownPolicy turn_unknown_policy = TurnUnknownPolicy::kHold;
+  // After a clean stop, take the stored turn when the angle is within ±90° of the one saved at
+  // shutdown (assumes the shaft does not turn while the gateway is off). Never after an unclean stop.
+  bool restore_turn_after_clean_stop = false;
   double status_cycle_ms = 0.0;       // GW_STATUS period; 0: its GenMsgCycleTime
   double params_cycle_ms = 0.0;       // CALIB_PARAMS period; 0: its GenMsgCycleTime
 };

@@ -50,8 +50,8 @@ class Gateway {
   // Posts changed state to the store writer (urgent changes at once, the online state at the
   // persist interval); call after process()/tick(). Cheap when nothing changed.
   void persist(std::int64_t now_ns) noexcept;
-  // Writes everything now and waits, when anything ran since the last flush (shutdown; the
-  // destructor does it too).
+  // The clean stop: writes everything now, with the clean-stop record, and waits, when anything
+  // ran since the last flush (shutdown; the destructor does it too).
   void flush_stores();
   // SIGHUP: rebuilds the pipelines from a new configuration and the stores on disk and carries each
   // sensor's runtime state over (SensorPipeline::adopt): every changed key applies. A key that needs
@@ -80,7 +80,10 @@ class Gateway {
   // Takes a build: its binding, pipelines and stores, a new store writer seeded with their state.
   void install(Build built);
   static bool save_pipeline(void* context, const SensorPipeline& pipeline);
-  void write_stores();
+  void write_stores(bool clean_stop);
+  // Before the first frame: the start record (a gateway holds the store, no clean stop yet),
+  // written and synced, so a kill -9 from now on leaves a store that says so.
+  void write_start_records();
 
   config::GatewayConfig config_;
   LogFunction log_;

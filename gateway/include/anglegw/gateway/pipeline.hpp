@@ -63,8 +63,13 @@ class SensorPipeline {
   // A snapshot: the E2E counts come from the checkers, so the frame path copies none of them.
   [[nodiscard]] PipelineCounters counters() const noexcept;
   [[nodiscard]] const PersistState& persist_state() const noexcept { return state_.persist; }
-  // The store content for a save (EOL sets from start-up plus the current state).
-  [[nodiscard]] calib::SensorCalibration calibration_for_store() const;
+  // The store content for a save (EOL sets from start-up plus the current state). `clean_stop`:
+  // the gateway's last write before a clean stop, which marks a known turn restorable.
+  [[nodiscard]] calib::SensorCalibration calibration_for_store(bool clean_stop = false) const;
+  // The store could not record that a gateway holds it: a turn restored from it is not trusted.
+  void distrust_turn() noexcept {
+    if (state_.angle.tracker.has_angle()) state_.angle.tracker.mark_unknown();
+  }
   // SAVE command: the owner performs the save and reports the result through this callback.
   using SaveFunction = bool (*)(void* context, const SensorPipeline& pipeline);
   void set_save_function(SaveFunction function, void* context) noexcept {

@@ -47,6 +47,7 @@ class StoreWriter {
     calib::SensorCalibration content;
     PersistState pending;
     bool dirty = false;
+    bool replaced = false;  // content was set whole (replace): written as given
     std::uint64_t written_generation = 0;
   };
   void run();

@@ -1,9 +1,11 @@
 #pragma once
 // Multi-turn unwrapping of a single-turn angle, with the restart rules of the gateway:
-// - first start (no stored state): turn 0, the first angle taken in (−180°, 180°];
-// - restart, or an input gap longer than 180° / max rate: the stored (or last) turn is used only
-//   when the new angle lies within ±90° of the stored angle; otherwise the turn is unknown and no
-//   angle is valid until set_zero() (or the reset policy) settles it. A wrong turn is never valid.
+// - first start (a store no gateway has run on): turn 0, the first angle taken in (−180°, 180°];
+// - restart after an unclean stop, or after a clean one without restore_turn_after_clean_stop:
+//   mark_unknown(), the turn is unknown until set_zero() (or the reset policy) settles it;
+// - restart after a clean stop with restore_turn_after_clean_stop, or an input gap longer than
+//   180° / max rate: the stored (or last) turn is used only when the new angle lies within ±90° of
+//   the stored angle; otherwise the turn is unknown as above. A wrong turn is never valid.
 
 #include <cmath>
 #include <cstdint>
@@ -28,6 +30,9 @@ class TurnTracker {
   void restore(const TurnState& state);
   // After an input gap too long to trust continuity: the next update() re-checks the ±90° rule.
   void mark_gap();
+  // Nothing says what turn the shaft is on (a restart after an unclean stop): unknown from the
+  // next update() on, until rebase() or the reset policy.
+  void mark_unknown();
 
   struct Update {
     double angle_deg = 0.0;   // multi-turn angle (before zero offset); meaningful when !turn_unknown
