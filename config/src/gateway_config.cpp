@@ -37,7 +37,7 @@ const DoubleKey kDoubleKeys[] = {
     {"radius_min", &SensorConfig::radius_min, Range::open_closed(0, 100)},
     {"radius_max", &SensorConfig::radius_max, Range::open_closed(0, 100)},
     {"default_temperature_c", &SensorConfig::default_temperature_c, Range::closed(-273.15, 1000)},
-    {"online_persist_interval_s", &SensorConfig::online_persist_interval_s, Range::closed(0, 1e7)},
+    {"online_persist_interval_s", &SensorConfig::online_persist_interval_s, Range::closed(10, 86'400)},
     {"set_zero_max_rate_deg_s", &SensorConfig::set_zero_max_rate_deg_s, Range::closed(0, 1e9)},
     {"input_error_hold_ms", &SensorConfig::input_error_hold_ms, Range::closed(0, 1e7)},
     {"status_cycle_ms", &SensorConfig::status_cycle_ms, Range::closed(0, kMaxPeriodMs)},

@@ -94,7 +94,6 @@ Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayCon
   gateway->log_ = std::move(log);
   gateway->persist_ = persist;
   gateway->install(std::move(built.value()));
-  gateway->write_start_records();
   return gateway;
 }
 
@@ -106,30 +105,55 @@ void Gateway::install(Build built) {
   store_paths_ = built.store_paths;
   posted_generation_.assign(pipelines_.size(), 0);
   last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
+  command_budgets_.assign(pipelines_.size(), WriteBudget{});
   std::vector<calib::SensorCalibration> contents;
   for (auto& pipeline : pipelines_) {
     pipeline.set_save_function(persist_ ? &Gateway::save_pipeline : nullptr, this);
     contents.push_back(pipeline.calibration_for_store());
   }
-  if (persist_) store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents), log_);
+  if (persist_) store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents));
 }
 
 Gateway::~Gateway() {
   if (unflushed_) flush_stores();
 }
 
-bool Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
+CommandResult Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
   auto* gateway = static_cast<Gateway*>(context);
   for (std::size_t i = 0; i < gateway->pipelines_.size(); ++i) {
     if (&gateway->pipelines_[i] != &pipeline) continue;
+    if (!gateway->store_writer_) return CommandResult::kFailedStore;
+    if (!gateway->command_budgets_[i].take(gateway->now_ns_)) return CommandResult::kRefusedBusy;
     gateway->posted_generation_[i] = pipeline.persist_state().generation;
-    return gateway->store_writer_ && gateway->store_writer_->save_now(i, pipeline.calibration_for_store());
+    return gateway->store_writer_->save_now(i, pipeline.calibration_for_store()) ? CommandResult::kDone
+                                                                                   : CommandResult::kFailedStore;
   }
-  return false;
+  return CommandResult::kFailedStore;
+}
+
+void Gateway::drain_store_messages() noexcept {
+  if (!store_writer_ || !store_writer_->has_messages()) return;
+  try {
+    for (const auto& message : store_writer_->take_messages()) log_(message.text, message.error);
+  } catch (...) {
+    // A log sink that throws loses its lines, never the gateway.
+  }
+}
+
+void Gateway::start() noexcept {
+  if (started_) return;
+  started_ = true;
+  try {
+    write_start_records();
+  } catch (...) {
+    // Only the log sink can throw here; the records are written or distrusted all the same.
+  }
 }
 
 void Gateway::process(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept {
+  if (!started_) [[unlikely]] start();
   unflushed_ = true;
+  now_ns_ = now_ns;
   for (auto& pipeline : pipelines_) {
     if (pipeline.accepts(frame)) {
       pipeline.on_frame(frame, now_ns, out);
@@ -139,6 +163,7 @@ void Gateway::process(const protocol::Frame& frame, std::int64_t now_ns, OutputB
 }
 
 void Gateway::tick(std::int64_t now_ns, OutputBuffer& out) noexcept {
+  if (!started_) [[unlikely]] start();
   unflushed_ = true;
   for (auto& pipeline : pipelines_) {
     if (pipeline.next_deadline_ns() <= now_ns || pipeline.next_deadline_ns() == std::numeric_limits<std::int64_t>::max()) {
@@ -156,24 +181,29 @@ std::int64_t Gateway::next_deadline_ns() const noexcept {
 void Gateway::persist(std::int64_t now_ns) noexcept {
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    pipelines_[i].set_store_counts(store_writer_->writes(i), store_writer_->failures(i));
+    // The start record was just written: the first periodic write is one interval later.
+    if (last_online_post_ns_[i] == std::numeric_limits<std::int64_t>::min()) last_online_post_ns_[i] = now_ns;
     const PersistState& state = pipelines_[i].persist_state();
     if (state.generation == posted_generation_[i]) continue;
     const auto interval_ns = static_cast<std::int64_t>(pipelines_[i].config().online_persist_interval_s * 1e9);
-    const bool urgent = state.urgent_generation > posted_generation_[i];
-    const bool interval_due = last_online_post_ns_[i] == std::numeric_limits<std::int64_t>::min() ||
-                              now_ns - last_online_post_ns_[i] >= interval_ns;
-    if (!urgent && !interval_due) continue;
-    if (!urgent) last_online_post_ns_[i] = now_ns;
+    // A command's change goes at once while the budget allows, else with the next periodic write.
+    const bool urgent = state.urgent_generation > posted_generation_[i] && command_budgets_[i].take(now_ns);
+    if (!urgent && now_ns - last_online_post_ns_[i] < interval_ns) continue;
+    last_online_post_ns_[i] = now_ns;
     store_writer_->post(i, state);
     ++store_posts_;
     posted_generation_[i] = state.generation;
   }
+  drain_store_messages();
 }
 
 void Gateway::write_start_records() {
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
-    if (store_writer_->save_now(i, pipelines_[i].calibration_for_store())) continue;
+    const bool saved = store_writer_->save_now(i, pipelines_[i].calibration_for_store());
+    drain_store_messages();
+    if (saved) continue;
     log_(store_paths_[i].string() + ": cannot record that a gateway holds the store; sensor " +
              std::to_string(pipelines_[i].sensor_number()) + " does not trust a stored turn",
          true);
@@ -195,6 +225,10 @@ void Gateway::write_stores(bool clean_stop) {
     posted_generation_[i] = pipelines_[i].persist_state().generation;
   }
   store_writer_->flush();
+  drain_store_messages();
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    pipelines_[i].set_store_counts(store_writer_->writes(i), store_writer_->failures(i));
+  }
 }
 
 Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool output_can_fd) {
@@ -284,6 +318,8 @@ std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* lin
                        {"commands", c.commands},
                        {"commands_refused", c.commands_refused},
                        {"online_updates", c.online_updates},
+                       {"store_writes", c.store_writes},
+                       {"store_failures", c.store_failures},
                        {"calibrated", pipeline.calibrated()},
                        {"turn_unknown", pipeline.turn_unknown()},
                        {"angle_deg", pipeline.last_angle_deg()},

@@ -175,6 +175,7 @@ Result<std::unique_ptr<EventLoop>, Error> EventLoop::create(Gateway& gateway, co
   if (!loop->signals_.ok()) return unexpected(Error::io("cannot block SIGTERM, SIGINT and SIGHUP"));
   if (auto opened = loop->open_transports(); !opened) return unexpected(opened.error());
   if (auto sources = loop->open_event_sources(); !sources) return unexpected(sources.error());
+  gateway.start();  // the start records, before the first frame can arrive
   return loop;
 }
 

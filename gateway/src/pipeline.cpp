@@ -13,9 +13,6 @@ namespace {
 constexpr std::int64_t kNsPerMs = 1'000'000;
 constexpr std::int64_t kDefaultCyclicAngleNs = 10 * kNsPerMs;  // cyclic ANGLE_OUT without a period
 constexpr std::int64_t kDefaultInputCycleNs = kNsPerMs;         // SENSOR_RAW without a period
-// Persist the angle when it moved this far from the stored one, so a restart at rest always
-// finds it within the ±90° continuity window.
-constexpr double kPersistAngleStepDeg = 30.0;
 
 // Both modes work in whole microseconds (candump resolution): live and replay agree.
 std::int64_t to_microsecond_grid(std::int64_t timestamp_ns) { return timestamp_ns / 1000 * 1000; }
@@ -62,7 +59,6 @@ Result<SensorPipeline, Error> SensorPipeline::create(const config::SensorConfig&
     if (stored->has_turn_state) {
       if (config.restore_turn_after_clean_stop && stored->clean_stop) {
         state.angle.tracker.restore({stored->turn_count, stored->angle_deg});
-        state.angle.last_persisted_angle_deg = stored->angle_deg;
       } else {
         state.angle.tracker.mark_unknown();
       }
@@ -267,10 +263,9 @@ inline void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns
     a.last_rate_deg_s = shaft_rate_deg_s;
     a.have_valid = true;
   }
-  if (turn.turn_changed || turn.settled_by_policy ||
-      std::fabs(a.tracker.state().angle_deg - a.last_persisted_angle_deg) > kPersistAngleStepDeg) {
-    mark_persist(true);
-  }
+  // The turn is written with the next periodic write (a restart after an unclean stop never
+  // trusts it; a clean stop writes the exact one): no write per turn or per degree.
+  if (turn.turn_changed || turn.settled_by_policy) mark_persist(false);
   ++s.counters.used;
 }
 
@@ -379,9 +374,10 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
       if (!state_.calibration.reset_online()) return CommandResult::kRefusedNoEolSet;
       break;
     case Command::kSave:
-      mark_persist(true);
+      // The owner writes the current state itself; no urgent mark, so a SAVE refused for the
+      // write budget queues no write that would take the next second's budget.
       if (!save_function_) return CommandResult::kFailedStore;
-      return save_function_(save_context_, *this) ? CommandResult::kDone : CommandResult::kFailedStore;
+      return save_function_(save_context_, *this);
     default:
       return CommandResult::kRefusedUnknownCommand;
   }
@@ -400,10 +396,7 @@ void SensorPipeline::mark_persist(bool urgent) noexcept {
   s.persist.zero_offset_deg = s.angle.zero_offset_deg;
   s.persist.online = s.calibration.online();
   ++s.persist.generation;
-  if (urgent) {
-    s.persist.urgent_generation = s.persist.generation;
-    s.angle.last_persisted_angle_deg = turn.angle_deg;
-  }
+  if (urgent) s.persist.urgent_generation = s.persist.generation;
 }
 
 calib::SensorCalibration SensorPipeline::calibration_for_store(bool clean_stop) const {
@@ -459,6 +452,8 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
   report.input_timeouts = s.counters.input_timeouts;
   report.input_e2e = input_e2e_counters();
   report.uptime_s = (now_ns - s.schedule.start_ns()) / 1'000'000'000;
+  report.store_writes = s.counters.store_writes;
+  report.store_failures = s.counters.store_failures;
   protocol::Frame frame;
   if (!state_.pages.next_status(*roles_, report, frame)) return;
   frame.timestamp_ns = now_ns;

@@ -59,8 +59,12 @@ bool StatusPages::next_status(const protocol::ResolvedRoles& roles, const Status
       write_rolling(roles, Role::kSignalFaults, report.signal_faults, payload);
       write_rolling(roles, Role::kInputTimeouts, report.input_timeouts, payload);
       break;
-    default:
+    case 5:
       write_rolling(roles, Role::kUptime, static_cast<std::uint64_t>(std::max<std::int64_t>(report.uptime_s, 0)), payload);
+      break;
+    default:
+      write_rolling(roles, Role::kStoreWrites, report.store_writes, payload);
+      write_rolling(roles, Role::kStoreFailures, report.store_failures, payload);
       break;
   }
   return true;

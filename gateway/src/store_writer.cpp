@@ -2,13 +2,21 @@
 
 #include <pthread.h>
 
+#include <algorithm>
 #include <csignal>
+#include <exception>
 
 namespace anglegw::gateway {
 
-StoreWriter::StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial,
-                         LogFunction log)
-    : log_(std::move(log)) {
+namespace {
+constexpr auto kFirstRetry = std::chrono::seconds(1);
+constexpr auto kLongestRetry = std::chrono::minutes(5);
+constexpr auto kFailureLogInterval = std::chrono::minutes(1);
+constexpr std::size_t kMaxQueuedMessages = 64;
+}  // namespace
+
+StoreWriter::StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial)
+    : counts_(2 * paths.size()) {
   slots_.resize(paths.size());
   for (std::size_t i = 0; i < paths.size(); ++i) {
     slots_[i].path = std::move(paths[i]);
@@ -60,35 +68,90 @@ void StoreWriter::replace(std::size_t index, const calib::SensorCalibration& cal
 }
 
 std::optional<std::string> StoreWriter::write_file(const std::filesystem::path& path,
-                                                   const calib::SensorCalibration& content) {
-  const auto result = calib::save_calibration(path, content);
-  if (!result) return path.string() + ": saving the calibration store failed: " + result.error().message;
-  return std::nullopt;
+                                                   const calib::SensorCalibration& content) noexcept {
+  // Whatever a save throws (out of memory, text the JSON library refuses) is a failed save,
+  // counted and retried, never std::terminate on the worker.
+  try {
+    const auto result = calib::save_calibration(path, content);
+    if (!result) return path.string() + ": saving the calibration store failed: " + result.error().message;
+    return std::nullopt;
+  } catch (const std::exception& e) {
+    return path.string() + ": saving the calibration store failed: " + e.what();
+  } catch (...) {
+    return path.string() + ": saving the calibration store failed";
+  }
 }
 
-void StoreWriter::count(const std::optional<std::string>& error) {
-  if (error) {
-    ++failures_;
-    if (log_) log_(*error, true);
-  } else {
-    ++writes_;
+void StoreWriter::queue_message(std::string text, bool error) {
+  if (messages_.size() >= kMaxQueuedMessages) {
+    ++messages_dropped_;
+    return;
   }
+  messages_.push_back({std::move(text), error});
+  has_messages_.store(true, std::memory_order_release);
+}
+
+void StoreWriter::record(std::size_t index, const std::optional<std::string>& error) {
+  Slot& slot = slots_[index];
+  const auto now = Clock::now();
+  if (!error) {
+    counts_[2 * index].fetch_add(1, std::memory_order_relaxed);
+    if (slot.failures_in_row > 0) {
+      queue_message(slot.path.string() + ": saving works again after " + std::to_string(slot.failures_in_row) +
+                        " failed attempt(s)",
+                    false);
+    }
+    slot.failures_in_row = 0;
+    slot.failures_unlogged = 0;
+    slot.backoff = {};
+    return;
+  }
+  counts_[2 * index + 1].fetch_add(1, std::memory_order_relaxed);
+  slot.dirty = true;  // kept, and retried
+  slot.backoff = slot.backoff == Clock::duration{} ? Clock::duration(kFirstRetry)
+                                                   : std::min<Clock::duration>(2 * slot.backoff, kLongestRetry);
+  slot.retry_at = now + slot.backoff;
+  ++slot.failures_in_row;
+  if (slot.failures_in_row == 1 || now - slot.last_failure_log >= kFailureLogInterval) {
+    std::string text = *error;
+    if (slot.failures_unlogged > 0) text += " (" + std::to_string(slot.failures_unlogged) + " more failures not logged)";
+    text += "; retrying in " + std::to_string(std::chrono::duration_cast<std::chrono::seconds>(slot.backoff).count()) +
+            " s";
+    queue_message(std::move(text), true);
+    slot.last_failure_log = now;
+    slot.failures_unlogged = 0;
+  } else {
+    ++slot.failures_unlogged;
+  }
+}
+
+std::vector<StoreWriter::Message> StoreWriter::take_messages() {
+  std::lock_guard lock(mutex_);
+  std::vector<Message> out;
+  out.swap(messages_);
+  has_messages_.store(false, std::memory_order_release);
+  if (messages_dropped_ > 0) {
+    out.push_back({std::to_string(messages_dropped_) + " store writer messages dropped", true});
+    messages_dropped_ = 0;
+  }
+  return out;
 }
 
 bool StoreWriter::save_now(std::size_t index, const calib::SensorCalibration& calibration) {
   std::unique_lock lock(mutex_);
-  idle_.wait(lock, [this] { return !busy_; });
+  idle_.wait(lock, [this] { return !busy_; });  // the worker's rename must not land after ours
+  busy_ = true;
   Slot& slot = slots_.at(index);
   slot.content = calibration;
   slot.dirty = false;
   slot.replaced = false;
   const std::filesystem::path path = slot.path;
-  busy_ = true;  // the worker waits; the mutex is free for writes()/failures() meanwhile
   lock.unlock();
   const auto error = write_file(path, calibration);
   lock.lock();
   busy_ = false;
-  count(error);
+  record(index, error);
+  if (error) slot.replaced = true;  // the retry writes exactly this content (or a newer post on it)
   idle_.notify_all();
   wake_.notify_one();
   return !error;
@@ -96,63 +159,82 @@ bool StoreWriter::save_now(std::size_t index, const calib::SensorCalibration& ca
 
 void StoreWriter::flush() {
   std::unique_lock lock(mutex_);
+  const std::uint64_t request = ++flush_requested_;
   wake_.notify_one();
-  idle_.wait(lock, [this] {
-    if (busy_) return false;
-    for (const Slot& slot : slots_)
-      if (slot.dirty) return false;
-    return true;
-  });
+  idle_.wait(lock, [this, request] { return flush_done_ >= request; });
 }
 
-std::size_t StoreWriter::writes() const {
-  std::lock_guard lock(mutex_);
-  return writes_;
+std::uint64_t StoreWriter::writes() const {
+  std::uint64_t total = 0;
+  for (std::size_t i = 0; i < slots_.size(); ++i) total += writes(i);
+  return total;
 }
 
-std::size_t StoreWriter::failures() const {
-  std::lock_guard lock(mutex_);
-  return failures_;
+std::uint64_t StoreWriter::failures() const {
+  std::uint64_t total = 0;
+  for (std::size_t i = 0; i < slots_.size(); ++i) total += failures(i);
+  return total;
+}
+
+void StoreWriter::write_slot(std::size_t index, std::unique_lock<std::mutex>& lock, bool final_pass) {
+  Slot& slot = slots_[index];
+  slot.dirty = false;
+  if (!slot.replaced) {
+    slot.content.turn_count = slot.pending.turn_count;
+    slot.content.angle_deg = slot.pending.angle_deg;
+    slot.content.has_turn_state = true;
+    slot.content.clean_stop = false;
+    slot.content.zero_offset_deg = slot.pending.zero_offset_deg;
+    slot.content.online = slot.pending.online;
+  }
+  slot.written_generation = slot.pending.generation;
+  const calib::SensorCalibration content = slot.content;
+  const std::filesystem::path path = slot.path;
+  busy_ = true;
+  lock.unlock();
+  const auto error = write_file(path, content);  // no lock: post() never waits for a disk
+  lock.lock();
+  busy_ = false;
+  slot.tried_in_flush = final_pass;
+  record(index, error);
+  idle_.notify_all();
 }
 
 void StoreWriter::run() {
   std::unique_lock lock(mutex_);
   for (;;) {
-    wake_.wait(lock, [this] {
-      if (busy_) return false;  // save_now() is writing on the caller's thread
-      if (stopping_) return true;
-      for (const Slot& slot : slots_)
-        if (slot.dirty) return true;
-      return false;
-    });
-    bool wrote = false;
-    for (Slot& slot : slots_) {
-      if (!slot.dirty) continue;
-      slot.dirty = false;
-      if (!slot.replaced) {
-        slot.content.turn_count = slot.pending.turn_count;
-        slot.content.angle_deg = slot.pending.angle_deg;
-        slot.content.has_turn_state = true;
-        slot.content.clean_stop = false;
-        slot.content.zero_offset_deg = slot.pending.zero_offset_deg;
-        slot.content.online = slot.pending.online;
-      }
-      slot.replaced = false;
-      slot.written_generation = slot.pending.generation;
-      calib::SensorCalibration content = slot.content;
-      busy_ = true;
-      lock.unlock();
-      const auto error = write_file(slot.path, content);  // no lock: post() never waits for a disk
-      lock.lock();
-      count(error);
-      busy_ = false;
-      wrote = true;
+    if (busy_) {  // save_now() is writing on the caller's thread
+      wake_.wait(lock);
+      continue;
     }
-    if (wrote || stopping_) idle_.notify_all();
-    if (stopping_) {
-      bool pending = false;
-      for (const Slot& slot : slots_) pending = pending || slot.dirty;
-      if (!pending) return;
+    const auto now = Clock::now();
+    const bool final_pass = stopping_ || flush_requested_ > flush_done_;
+    std::optional<std::size_t> due;
+    auto next_retry = Clock::time_point::max();
+    for (std::size_t i = 0; i < slots_.size() && !due; ++i) {
+      const Slot& slot = slots_[i];
+      if (!slot.dirty) continue;
+      if (final_pass ? !slot.tried_in_flush : slot.retry_at <= now) {
+        due = i;
+      } else {
+        next_retry = std::min(next_retry, slot.retry_at);
+      }
+    }
+    if (due) {
+      write_slot(*due, lock, final_pass);
+      continue;
+    }
+    if (final_pass) {
+      for (Slot& slot : slots_) slot.tried_in_flush = false;
+      flush_done_ = flush_requested_;
+      idle_.notify_all();
+      if (stopping_) return;
+      continue;
+    }
+    if (next_retry == Clock::time_point::max()) {
+      wake_.wait(lock);
+    } else {
+      wake_.wait_until(lock, next_retry);
     }
   }
 }

@@ -56,6 +56,8 @@ constexpr std::array<RoleInfo, kRoleCount> kRoles{{
     {Role::kSignalFaults, "signal_faults", S::kGwStatus, false, "SIGNAL_FAULTS"},
     {Role::kInputTimeouts, "input_timeouts", S::kGwStatus, false, "INPUT_TIMEOUTS"},
     {Role::kUptime, "uptime", S::kGwStatus, false, "UPTIME"},
+    {Role::kStoreWrites, "store_writes", S::kGwStatus, false, "STORE_WRITES"},
+    {Role::kStoreFailures, "store_failures", S::kGwStatus, false, "STORE_FAILURES"},
     {Role::kCalibPage, "calib_page", S::kCalibParams, false, "CALIB_PAGE"},
     {Role::kParamsCalibSource, "params_calib_source", S::kCalibParams, false, "CALIB_SOURCE"},
     {Role::kOffsetX, "offset_x", S::kCalibParams, false, "OFFSET_X"},

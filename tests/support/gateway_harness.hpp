@@ -177,10 +177,10 @@ class GatewayHarness {
 
   config::GatewayConfig config_;
   std::unique_ptr<dbc::LoadedDbc> dbc_;
+  std::vector<std::string> log_;  // before gateway_: outlives the gateway's last log line (its destructor's)
   std::unique_ptr<gateway::Gateway> gateway_;
   std::array<std::unique_ptr<protocol::ResolvedRoles>, 2> roles_;
   std::array<std::optional<protocol::E2eSealer>, 2> command_sealers_;
-  std::vector<std::string> log_;
   int last_angle_counter_[2] = {-1, -1};
   int last_ack_counter_[2] = {-1, -1};
 };

@@ -378,14 +378,16 @@ TEST(Commands, ResetOnlineClearsTheStoredOnlineState) {
 
 TEST(Commands, SaveWritesTheZeroToTheStoreBeforeTheAck) {
   test::TempDir dir;
-  auto simulator = make_simulator(at_rest(-63.0, 1.0, 30));
+  auto simulator = make_simulator(at_rest(-63.0, 2.0, 30));
   const calib::SensorCalibration eol = test::truth_calibration(simulator, {25.0});
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", eol));
   GatewayHarness harness(config_in(dir));
   ASSERT_TRUE(harness.ok());
   // Feed up to the SAVE, then look at the file right after its ack, before any flush.
+  // SET_ZERO's own write takes the second's budget (docs/configuration.md, "Store write budget"):
+  // a SAVE right after it is REFUSED_BUSY; one a second later is done.
   sim::SimFrame sim;
-  bool zeroed = false;
+  bool zeroed = false, saved = false;
   while (simulator.next(sim)) {
     harness.feed(sim.frame, sim.angle_deg);
     if (!zeroed && sim.time_ns >= 500'000'000) {
@@ -393,9 +395,16 @@ TEST(Commands, SaveWritesTheZeroToTheStoreBeforeTheAck) {
       harness.feed(harness.command(1, kSave, 21, sim.frame.timestamp_ns + 200'000));
       zeroed = true;
       ASSERT_EQ(harness.acks[0].size(), 2u);
-      EXPECT_EQ(harness.acks[0][1].command, kSave);
-      EXPECT_EQ(harness.acks[0][1].sequence, 21);
-      ASSERT_EQ(harness.acks[0][1].result, kDone);
+      EXPECT_EQ(harness.acks[0][0].result, kDone);
+      EXPECT_EQ(harness.acks[0][1].result, static_cast<int>(CommandResult::kRefusedBusy));
+    }
+    if (zeroed && !saved && sim.time_ns >= 1'600'000'000) {
+      harness.feed(harness.command(1, kSave, 22, sim.frame.timestamp_ns + 100'000));
+      saved = true;
+      ASSERT_EQ(harness.acks[0].size(), 3u);
+      EXPECT_EQ(harness.acks[0][2].command, kSave);
+      EXPECT_EQ(harness.acks[0][2].sequence, 22);
+      ASSERT_EQ(harness.acks[0][2].result, kDone);
       auto stored = calib::load_calibration(dir.path() / "calib.json");
       ASSERT_TRUE(stored) << stored.error().message;
       const auto& pipeline = harness.gateway().pipelines()[0];
@@ -408,7 +417,7 @@ TEST(Commands, SaveWritesTheZeroToTheStoreBeforeTheAck) {
       EXPECT_EQ(stored->calibration.eol[0].params.amplitude_x, eol.eol[0].params.amplitude_x);
     }
   }
-  ASSERT_TRUE(zeroed);
+  ASSERT_TRUE(saved);
 }
 
 TEST(Commands, SaveWithoutAStoreFails) {

@@ -268,14 +268,14 @@ TEST(ReloadKey, Online) {
 }
 
 TEST(ReloadKey, OnlinePersistIntervalS) {
-  // Posts to the store writer (--stats store_posts): with 0 s every online update is posted, with
-  // 1e7 s only the urgent ones (turns, 30° moves).
-  const Mutation rarely = [](auto& c) { sensor1(c).online_persist_interval_s = 1e7; };
+  // Posts to the store writer (--stats store_posts): with 10 s the online state is posted every
+  // 10 s of the 25 s run, with 86400 s never.
+  const Mutation rarely = [](auto& c) { sensor1(c).online_persist_interval_s = 86'400; };
   std::uint64_t posts[2] = {0, 0};
   for (const bool change : {false, true}) {
-    ReloadRun run(constant(360.0, 4.0), rarely, /*calibrated=*/false, /*persist=*/true);
-    auto simulator = test::make_simulator(constant(360.0, 4.0));
-    run.run(simulator, change ? Mutation([](auto& c) { sensor1(c).online_persist_interval_s = 0.0; }) : Mutation{});
+    ReloadRun run(constant(360.0, 25.0), rarely, /*calibrated=*/false, /*persist=*/true);
+    auto simulator = test::make_simulator(constant(360.0, 25.0));
+    run.run(simulator, change ? Mutation([](auto& c) { sensor1(c).online_persist_interval_s = 10.0; }) : Mutation{});
     posts[change ? 1 : 0] = nlohmann::json::parse(run.h().gateway().stats_json(0))["store_posts"].get<std::uint64_t>();
     EXPECT_GT(run.counters().online_updates, 3u);
   }

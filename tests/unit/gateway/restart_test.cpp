@@ -100,6 +100,7 @@ TEST(Restart, TheStartRecordSaysNoCleanStopUntilTheStop) {
   run_gateway_a(dir);
   GatewayHarness b(config_in(dir));
   ASSERT_TRUE(b.ok());
+  b.gateway().start();  // as the live loop does once its sockets are open
   auto running = calib::load_calibration(store_of(dir));
   ASSERT_TRUE(running) << running.error().message;
   EXPECT_FALSE(running->calibration.clean_stop) << "written before B's first frame: kill -9 now restores nothing";

@@ -1,6 +1,7 @@
 // The calibration store survives kill -9 at any moment: a forked child runs a Gateway with
-// persistence on a fast sweep (turn changes and 30° moves post urgent writes, the online state is
-// persisted every 10 ms of log time), the parent kills it with SIGKILL after a random delay and
+// persistence on a fast sweep (the start record, then the online state at the shortest interval,
+// 10 s of log time: kills within 40 s of log time land before, between and during writes), the
+// parent kills it with SIGKILL after a random delay and
 // checks that the store loads (main file or backup) with the EOL set intact and a sane turn state.
 // The next child starts from what the previous one left, as a restarted gateway would.
 // The kill moment is drawn in frames processed (then a few µs more), not in wall time, so that a
@@ -44,7 +45,7 @@ sim::SimulatorConfig fast_sweep(std::uint64_t seed) {
 config::GatewayConfig crash_config(const std::filesystem::path& store) {
   config::GatewayConfig config;
   config.calib_path = store.string();
-  config.sensors[0].online_persist_interval_s = 0.01;
+  config.sensors[0].online_persist_interval_s = 10.0;
   // Each child starts at 0° while the store holds wherever the last one was killed: re-base at
   // once (a turn change, so an urgent write) instead of holding TURN_UNKNOWN.
   config.sensors[0].turn_unknown_policy = config::TurnUnknownPolicy::kReset;
@@ -88,7 +89,7 @@ TEST(StoreCrash, SurvivesKillNineAtAnyMoment) {
   ASSERT_TRUE(calib::save_calibration(store, eol));
 
   std::mt19937_64 rng(kSeed);
-  std::uniform_int_distribution<std::uint64_t> frames_before_kill(1, 4'000);  // up to one sweep period
+  std::uniform_int_distribution<std::uint64_t> frames_before_kill(1, 40'000);  // up to 4 periodic writes
   std::uniform_int_distribution<int> delay_us(0, 2'000);
   std::printf("kill -9 loop: seed %llu, %d iterations\n", static_cast<unsigned long long>(kSeed), kIterations);
   std::set<long long> distinct_angles;

@@ -1,12 +1,12 @@
 // No wrong turn is ever flagged valid across unclean restarts (issue 13, item 1). A shaft sweeps
 // ±1.5 turns without pause; a forked child runs a Gateway with persistence on its own store and is
-// killed with SIGKILL after a random number of frames (or, every fifth run, stops cleanly), and the
-// next child starts from what the store holds while the shaft kept moving (after a clean stop the
-// shaft rests while the gateway is off: the documented assumption of restore_turn_after_clean_stop).
-// Every ANGLE_OUT of every run is compared with the shaft: a valid frame whose angle is a turn or
-// more off the reference is the defect. The reference is the EOL zero of the fresh store, and moves
-// by whole turns only where the gateway says so (a TURN_UNKNOWN frame: the reset policy's re-base). The frames come from an independent generator (an ideal sensor written
-// here with the real codec and E2E), not the simulator.
+// killed with SIGKILL after a random number of frames (or, two runs in five, stops cleanly), and
+// the next child starts from what the store holds while the shaft kept moving (after a clean stop
+// the shaft rests while the gateway is off: the documented assumption of
+// restore_turn_after_clean_stop). Every ANGLE_OUT of every run is compared with the shaft: a valid
+// frame whose angle is a turn or more off the reference is the defect. The reference is the EOL
+// zero of the fresh store, and moves by whole turns only where the gateway says so (a TURN_UNKNOWN
+// frame: the reset policy's re-base). Frames from the independent ideal sensor (ideal_sensor.hpp).
 
 #include <signal.h>
 #include <sys/wait.h>
@@ -21,15 +21,14 @@
 
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/gateway.hpp"
-#include "anglegw/protocol/e2e.hpp"
 #include "gateway_harness.hpp"
+#include "ideal_sensor.hpp"
 
 namespace anglegw::gateway {
 namespace {
 
 constexpr std::uint64_t kSeed = 20261218;
 constexpr int kRestarts = 60;
-constexpr double kAmplitudeCounts = 12000.0;
 constexpr std::int64_t kCycleNs = 1'000'000;  // SENSOR_RAW every 1 ms
 constexpr double kSweepDeg = 540.0;           // ±1.5 turns
 constexpr double kSweepPeriodS = 4.0;         // peak 848 °/s
@@ -65,41 +64,19 @@ config::GatewayConfig loop_config(const std::filesystem::path& store, const Loop
   return config;
 }
 
-calib::SensorCalibration ideal_store() {
-  calib::SensorCalibration calibration;
-  calibration.sensor_id = "1";
-  calib::EolRecord record;
-  record.method = "manual";
-  record.date = "2026-12-18T00:00:00Z";
-  record.params.amplitude_x = kAmplitudeCounts;
-  record.params.amplitude_y = kAmplitudeCounts;
-  calibration.eol.push_back(record);
-  return calibration;
-}
-
 // The child: a gateway on the shaft, each ANGLE_OUT written to `fd`, until killed (or the clean
 // stop after run.frames frames). Never returns.
 [[noreturn]] void child_main(const std::filesystem::path& store, const LoopConfig& loop, const Run& run, int fd) {
-  auto dbc = dbc::load_dbc("", false);
-  if (!dbc) ::_exit(3);
-  auto resolved = protocol::ResolvedRoles::resolve(
-      protocol::default_role_map(1), std::vector<protocol::DbcSource>{{"anglegw.dbc", &dbc.value()->database, &dbc.value()->codec}});
-  if (!resolved) ::_exit(4);
-  const protocol::ResolvedRoles& roles = resolved.value();
+  test::IdealSensor sensor;
+  if (!sensor.open()) ::_exit(3);
+  const protocol::ResolvedRoles& roles = sensor.roles();
   auto gateway = Gateway::create(loop_config(store, loop), [](const std::string&, bool) {}, true);
   if (!gateway) ::_exit(5);
-  protocol::E2eSealer sealer(roles.message(protocol::MessageSlot::kSensorRaw)->e2e);
   const auto* angle_out = roles.message(protocol::MessageSlot::kAngleOut);
   OutputBuffer out;
   for (std::uint64_t k = 0; !run.clean || k < run.frames; ++k) {
     const double truth = shaft_deg(run.phase_start_s + static_cast<double>(k) * 1e-3);
-    const double rad = truth * std::numbers::pi / 180.0;
-    protocol::Frame frame;
-    roles.prepare(protocol::MessageSlot::kSensorRaw, frame);
-    roles.write(protocol::Role::kRawX, std::round(kAmplitudeCounts * std::cos(rad)), frame.payload());
-    roles.write(protocol::Role::kRawY, std::round(kAmplitudeCounts * std::sin(rad)), frame.payload());
-    sealer.seal(frame.payload());
-    frame.timestamp_ns = run.log_start_ns + static_cast<std::int64_t>(k) * kCycleNs;
+    const protocol::Frame frame = sensor.frame(truth, run.log_start_ns + static_cast<std::int64_t>(k) * kCycleNs);
     gateway.value()->process(frame, out);
     for (std::size_t i = 0; i < out.count; ++i) {
       const protocol::Frame& f = out.frames[i];
@@ -127,7 +104,7 @@ struct LoopResult {
 LoopResult kill_loop(const LoopConfig& loop) {
   test::TempDir dir;
   const std::filesystem::path store = dir.path() / "calib.json";
-  EXPECT_TRUE(calib::save_calibration(store, ideal_store()));
+  EXPECT_TRUE(calib::save_calibration(store, test::IdealSensor::store()));
   std::mt19937_64 rng(kSeed);
   std::uniform_int_distribution<std::uint64_t> frames_before_kill(50, 3'000);
   std::uniform_real_distribution<double> downtime_s(0.02, 2.5);

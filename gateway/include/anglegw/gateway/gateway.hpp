@@ -17,6 +17,7 @@
 #include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/pipeline.hpp"
 #include "anglegw/gateway/store_writer.hpp"
+#include "anglegw/gateway/write_budget.hpp"
 #include "anglegw/protocol/roles.hpp"
 
 namespace anglegw::gateway {
@@ -40,6 +41,12 @@ class Gateway {
                                                                             LogFunction log, bool persist = true);
   ~Gateway();
 
+  // Once, before the first frame: writes and syncs each store's start record (a gateway holds the
+  // store, no clean stop yet), so a kill -9 from then on leaves a store that says so; a store that
+  // cannot take it does not trust its stored turn. The live loop calls it once its sockets are
+  // open; process() and tick() call it if nobody did. Nothing is written for a gateway that never
+  // got that far (an interface that does not exist).
+  void start() noexcept;
   // Routes one input frame; appends what it produced to `out`. Frames for no sensor are ignored.
   // `now_ns`: the loop's clock (SensorPipeline::on_frame); a replay's frame is its own time.
   void process(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept;
@@ -47,8 +54,9 @@ class Gateway {
   // Cyclic frames due at now_ns, of every pipeline.
   void tick(std::int64_t now_ns, OutputBuffer& out) noexcept;
   [[nodiscard]] std::int64_t next_deadline_ns() const noexcept;
-  // Posts changed state to the store writer (urgent changes at once, the online state at the
-  // persist interval); call after process()/tick(). Cheap when nothing changed.
+  // Posts changed state to the store writer: a command's change at once within the store's write
+  // budget (WriteBudget), everything else at online_persist_interval_s; passes the writer's log
+  // lines and counts on. Call after process()/tick(). Cheap when nothing changed.
   void persist(std::int64_t now_ns) noexcept;
   // The clean stop: writes everything now, with the clean-stop record, and waits, when anything
   // ran since the last flush (shutdown; the destructor does it too).
@@ -79,10 +87,10 @@ class Gateway {
   [[nodiscard]] static Result<Build, Error> build(const config::GatewayConfig& config, const LogFunction& log);
   // Takes a build: its binding, pipelines and stores, a new store writer seeded with their state.
   void install(Build built);
-  static bool save_pipeline(void* context, const SensorPipeline& pipeline);
+  static CommandResult save_pipeline(void* context, const SensorPipeline& pipeline);
+  // The store writer's log lines, logged on this (the owner's) thread.
+  void drain_store_messages() noexcept;
   void write_stores(bool clean_stop);
-  // Before the first frame: the start record (a gateway holds the store, no clean stop yet),
-  // written and synced, so a kill -9 from now on leaves a store that says so.
   void write_start_records();
 
   config::GatewayConfig config_;
@@ -92,10 +100,13 @@ class Gateway {
   std::vector<std::filesystem::path> store_paths_;
   std::vector<std::uint64_t> posted_generation_;
   std::vector<std::int64_t> last_online_post_ns_;
+  std::vector<WriteBudget> command_budgets_;  // per store: command writes (≤ 1/s, ≤ 30/h)
+  std::int64_t now_ns_ = 0;                   // the loop time of the frame being processed
   std::unique_ptr<StoreWriter> store_writer_;
   bool persist_ = true;
   std::uint64_t store_posts_ = 0;  // states posted to the store writer (--stats store_posts)
   bool unflushed_ = false;  // frames or ticks since the last flush_stores()
+  bool started_ = false;    // start() ran
 };
 
 }  // namespace anglegw::gateway

@@ -59,6 +59,11 @@ class SensorPipeline {
   // The owner reports transport state for GW_STATUS, and the output frames it could not send.
   void set_bus_state(BusStateValue state) noexcept { state_.bus_state = state; }
   void add_dropped(std::uint64_t frames) noexcept { state_.counters.dropped += frames; }
+  // The store writer's counts of this sensor's store, for GW_STATUS page 6 and --stats.
+  void set_store_counts(std::uint64_t writes, std::uint64_t failures) noexcept {
+    state_.counters.store_writes = writes;
+    state_.counters.store_failures = failures;
+  }
 
   // A snapshot: the E2E counts come from the checkers, so the frame path copies none of them.
   [[nodiscard]] PipelineCounters counters() const noexcept;
@@ -70,8 +75,9 @@ class SensorPipeline {
   void distrust_turn() noexcept {
     if (state_.angle.tracker.has_angle()) state_.angle.tracker.mark_unknown();
   }
-  // SAVE command: the owner performs the save and reports the result through this callback.
-  using SaveFunction = bool (*)(void* context, const SensorPipeline& pipeline);
+  // SAVE command: the owner performs the save (within the store's write budget) and returns the
+  // ACK's result: kDone, kFailedStore, or kRefusedBusy beyond the budget.
+  using SaveFunction = CommandResult (*)(void* context, const SensorPipeline& pipeline);
   void set_save_function(SaveFunction function, void* context) noexcept {
     save_function_ = function;
     save_context_ = context;

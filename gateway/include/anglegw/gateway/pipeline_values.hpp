@@ -9,7 +9,7 @@
 
 namespace anglegw::gateway {
 
-inline constexpr int kStatusPages = 6;  // GW_STATUS pages (dbc/anglegw.dbc)
+inline constexpr int kStatusPages = 7;  // GW_STATUS pages (dbc/anglegw.dbc)
 inline constexpr int kParamsPages = 7;  // CALIB_PARAMS pages
 
 // Values of the DBC's CALIB_SOURCE, COMMAND and RESULT tables (dbc/anglegw.dbc).
@@ -45,6 +45,8 @@ struct PipelineCounters {
   std::uint64_t commands_refused = 0;
   std::uint64_t online_updates = 0;
   std::uint64_t saturated = 0;       // ANGLE beyond its signal's range
+  std::uint64_t store_writes = 0;    // of this sensor's store, set by the owner (GW_STATUS page 6)
+  std::uint64_t store_failures = 0;
   protocol::E2eCounters e2e{};       // of SENSOR_RAW: rejected by reason, lost, resync
   protocol::E2eCounters command_e2e{};
 };
@@ -56,7 +58,7 @@ struct PersistState {
   double angle_deg = 0.0;        // multi-turn angle before the zero offset
   double zero_offset_deg = 0.0;
   calib::OnlineState online{};
-  std::uint64_t urgent_generation = 0;  // last change that must be saved at once (turn, zero, command)
+  std::uint64_t urgent_generation = 0;  // last change to save at once, within the budget (commands)
 };
 
 }  // namespace anglegw::gateway

@@ -49,7 +49,6 @@ struct AngleState {
   double last_single_deg = 0.0;    // calibrated single-turn angle of the last valid frame
   double last_angle_deg = 0.0;     // published ANGLE of the last valid frame
   double last_rate_deg_s = 0.0;
-  double last_persisted_angle_deg = 0.0;
   // ANGLE_RATE and SET_ZERO's guard: the slope of the single-turn angle unwrapped frame to frame
   // (the published multi-turn angle moves with it; it also runs while the turn is unknown). Last:
   // its 4 KB ring would part the small fields above from each other.

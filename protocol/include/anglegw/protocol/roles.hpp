@@ -100,6 +100,8 @@ enum class Role : std::uint8_t {
   kSignalFaults,       // SIGNAL_FAULTS       page 4
   kInputTimeouts,      // INPUT_TIMEOUTS      page 4
   kUptime,             // UPTIME              page 5
+  kStoreWrites,        // STORE_WRITES        page 6
+  kStoreFailures,      // STORE_FAILURES      page 6
   // kCalibParams (multiplexed: write kCalibPage first)
   kCalibPage,          // CALIB_PAGE
   kParamsCalibSource,  // CALIB_SOURCE
@@ -118,7 +120,7 @@ enum class Role : std::uint8_t {
   kAckSequence,  // SEQUENCE
   kAckResult,    // RESULT
 };
-inline constexpr std::size_t kRoleCount = 45;
+inline constexpr std::size_t kRoleCount = 47;
 
 enum class BindingKind : std::uint8_t {
   kDirect,         // "direct"
