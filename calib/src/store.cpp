@@ -2,6 +2,7 @@
 #include <anglegw/calib/store.hpp>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -249,21 +250,29 @@ std::filesystem::path backup_path(const std::filesystem::path& path) {
   return p;
 }
 
-std::filesystem::path temporary_path(const std::filesystem::path& path) {
+std::filesystem::path temporary_prefix(const std::filesystem::path& path) {
   std::filesystem::path p = path;
-  p += ".tmp";
+  p += ".tmp.";
   return p;
 }
 
 Result<void, CalibError> save_calibration(const std::filesystem::path& path, const SensorCalibration& calibration,
                                           const StoreHooks& hooks) {
   const std::string data = serialize_calibration(calibration);
-  const std::filesystem::path tmp = temporary_path(path);
   const std::filesystem::path bak = backup_path(path);
   std::filesystem::path dir = path.parent_path();
 
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // A name no other writer uses (mkstemp: O_EXCL), readable like the store.
+  std::string name = temporary_prefix(path).string() + "XXXXXX";
+  const int fd = ::mkostemp(name.data(), O_CLOEXEC);
+  const std::filesystem::path tmp = name;
   if (fd < 0) return unexpected(sys_error("create", tmp));
+  if (::fchmod(fd, 0644) != 0) {
+    const CalibError e = sys_error("chmod", tmp);
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return unexpected(e);
+  }
   std::size_t done = 0;
   while (done < data.size()) {
     const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
@@ -282,17 +291,37 @@ Result<void, CalibError> save_calibration(const std::filesystem::path& path, con
     ::unlink(tmp.c_str());
     return unexpected(e);
   }
-  if (::close(fd) != 0) return unexpected(sys_error("close", tmp));
+  if (::close(fd) != 0) {
+    const CalibError e = sys_error("close", tmp);
+    ::unlink(tmp.c_str());
+    return unexpected(e);
+  }
   stage(hooks, "tmp_written");
 
   // Keep the current file as the last good copy, but only when it is good: a corrupt main file must
-  // not replace a good backup. link() is atomic; the main file is never absent.
+  // not replace a good backup. A hard link under a unique name, renamed over the backup: the main
+  // file and a backup are never absent.
   if (auto current = read_file(path); current && parse_calibration(*current)) {
-    if (::unlink(bak.c_str()) != 0 && errno != ENOENT) return unexpected(sys_error("remove", bak));
-    if (::link(path.c_str(), bak.c_str()) != 0) return unexpected(sys_error("link backup", bak));
+    const std::filesystem::path link = tmp.string() + ".bak";
+    if (::link(path.c_str(), link.c_str()) != 0) {
+      const CalibError e = sys_error("link backup", link);
+      ::unlink(tmp.c_str());
+      return unexpected(e);
+    }
+    if (::rename(link.c_str(), bak.c_str()) != 0) {
+      const CalibError e = sys_error("rename backup", bak);
+      ::unlink(link.c_str());
+      ::unlink(tmp.c_str());
+      return unexpected(e);
+    }
+    ::unlink(link.c_str());  // rename() leaves it when the backup already was this very file
   }
   stage(hooks, "backup_linked");
-  if (::rename(tmp.c_str(), path.c_str()) != 0) return unexpected(sys_error("rename", tmp));
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const CalibError e = sys_error("rename", tmp);
+    ::unlink(tmp.c_str());
+    return unexpected(e);
+  }
   stage(hooks, "renamed");
   if (auto r = fsync_dir(dir); !r) return r;
   stage(hooks, "dir_synced");

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "anglegw/calib/store.hpp"
+#include "anglegw/calib/store_lock.hpp"
 #include "anglegw/eol/calibrate.hpp"
 #include "anglegw/protocol/transport.hpp"
 #include "bench_log_input.hpp"
@@ -105,8 +106,16 @@ void calibrate_command(const CalibrateFlags& flags) {
 
   std::optional<calib::SensorCalibration> existing;
   std::filesystem::path store_path;
+  std::optional<calib::StoreLock> lock;  // held until the new calibration is written
   if (!flags.calib.empty()) {
     store_path = calib::store_path_for(flags.calib, flags.sensor);
+    auto locked = calib::StoreLock::acquire(store_path);
+    if (!locked) {
+      Error refused = calib::to_error(locked.error());
+      refused.message += " (a running gateway would overwrite the new calibration at its next save)";
+      throw CliError(refused);
+    }
+    lock.emplace(std::move(locked.value()));
     auto loaded = calib::load_calibration(store_path);
     if (loaded) {
       for (const auto& w : loaded->warnings) std::fprintf(stderr, "anglegw: %s: %s\n", store_path.c_str(), w.c_str());

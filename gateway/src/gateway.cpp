@@ -14,6 +14,7 @@ struct Gateway::Build {
   config::Binding binding;
   std::vector<SensorPipeline> pipelines;
   std::vector<std::filesystem::path> store_paths;
+  std::vector<calib::StoreLock> locks;  // the stores not locked before
 };
 
 namespace {
@@ -55,7 +56,8 @@ std::optional<FdOutput> fd_output(const config::Binding& binding) {
 
 }  // namespace
 
-Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
+Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log,
+                                             bool lock_stores, const std::vector<calib::StoreLock>& held) {
   Build build;
   build.config = config;
   auto binding = config::bind(config);
@@ -64,6 +66,12 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
   for (const config::SensorConfig& sensor : config.sensors) {
     if (!sensor.enabled) continue;
     const std::filesystem::path store = calib::store_path_for(config.calib_path, sensor.number);
+    const bool already_held = std::any_of(held.begin(), held.end(), [&](const auto& l) { return l.store() == store; });
+    if (lock_stores && !already_held) {
+      auto lock = calib::StoreLock::acquire(store);
+      if (!lock) return unexpected(calib::to_error(lock.error()).with_context("sensor " + std::to_string(sensor.number)));
+      build.locks.push_back(std::move(lock.value()));
+    }
     auto stored = load_store(store, sensor, log);
     if (!stored) return unexpected(stored.error());
     auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
@@ -88,7 +96,7 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
 
 Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayConfig& config, LogFunction log,
                                                         bool persist) {
-  auto built = build(config, log);
+  auto built = build(config, log, persist, {});
   if (!built) return unexpected(built.error());
   std::unique_ptr<Gateway> gateway(new Gateway());
   gateway->log_ = std::move(log);
@@ -103,6 +111,18 @@ void Gateway::install(Build built) {
   binding_ = std::move(built.binding);
   pipelines_ = std::move(built.pipelines);
   store_paths_ = built.store_paths;
+  // The locks of the stores in use now: kept from before, or taken by the build.
+  std::vector<calib::StoreLock> locks;
+  for (const auto& path : store_paths_) {
+    for (auto* pool : {&locks_, &built.locks}) {
+      const auto it = std::find_if(pool->begin(), pool->end(), [&](const auto& l) { return l.store() == path; });
+      if (it == pool->end()) continue;
+      locks.push_back(std::move(*it));
+      pool->erase(it);
+      break;
+    }
+  }
+  locks_ = std::move(locks);
   posted_generation_.assign(pipelines_.size(), 0);
   last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
   command_budgets_.assign(pipelines_.size(), WriteBudget{});
@@ -243,7 +263,7 @@ Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool ou
   }
   // The stores as they are on disk now (a calibration written since start applies); the runtime
   // state comes from the running pipelines, which are newer than any store.
-  auto built = build(config, log_);
+  auto built = build(config, log_, persist_, locks_);
   if (!built) return unexpected(built.error());
   if (!output_can_fd) {
     if (const auto fd = fd_output(built->binding)) {

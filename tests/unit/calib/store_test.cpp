@@ -1,4 +1,5 @@
 #include <anglegw/calib/store.hpp>
+#include <anglegw/calib/store_lock.hpp>
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -61,6 +62,13 @@ struct TempDir {
   ~TempDir() { fs::remove_all(path); }
   fs::path path;
 };
+
+bool any_temporary_of(const fs::path& file) {
+  const std::string prefix = temporary_prefix(file).filename().string();
+  for (const auto& entry : fs::directory_iterator(file.parent_path()))
+    if (entry.path().filename().string().rfind(prefix, 0) == 0) return true;
+  return false;
+}
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -133,7 +141,7 @@ TEST(calib_store, SaveKeepsLastGoodCopyAndLoadFallsBack) {
   EXPECT_FALSE(fs::exists(backup_path(file)));
   ASSERT_TRUE(save_calibration(file, sample_calibration(2)));
   ASSERT_TRUE(fs::exists(backup_path(file)));
-  EXPECT_FALSE(fs::exists(temporary_path(file)));
+  EXPECT_FALSE(any_temporary_of(file));
   auto l = load_calibration(file);
   ASSERT_TRUE(l);
   EXPECT_EQ(l->calibration.turn_count, 2);
@@ -199,7 +207,7 @@ TEST(calib_store, WriterKilledBetweenWriteAndRenameLeavesOldFileIntact) {
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFSIGNALED(status));
-  EXPECT_TRUE(fs::exists(temporary_path(file)));  // the new content was written, never renamed
+  EXPECT_TRUE(any_temporary_of(file));  // the new content was written, never renamed
   EXPECT_EQ(slurp(file), before);
   auto l = load_calibration(file);
   ASSERT_TRUE(l) << l.error().message;
@@ -245,4 +253,51 @@ TEST(Store, SensorTwoStoreLivesBesideSensorOne) {
 }
 
 }  // namespace
+// ------------------------------------------------------------------ one store, one writer (issue 13, item 5)
+
+TEST(calib_store, LockRefusesASecondHolderNamingItsPid) {
+  TempDir dir;
+  const fs::path file = dir.path / "s.json";
+  auto first = StoreLock::acquire(file);
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_EQ(slurp(lock_path(file)), std::to_string(getpid()) + "\n");
+  auto second = StoreLock::acquire(file);  // another open file description: flock refuses it
+  ASSERT_FALSE(second);
+  EXPECT_EQ(second.error().status, CalibStatus::kIoError);
+  EXPECT_NE(second.error().message.find("in use by process " + std::to_string(getpid())), std::string::npos)
+      << second.error().message;
+  EXPECT_FALSE(fs::exists(file)) << "the lock is beside the store, never the store itself";
+  { StoreLock released = std::move(first.value()); }
+  EXPECT_TRUE(StoreLock::acquire(file)) << "free again once the holder is gone";
+}
+
+// Two processes saving the same store at once (what two gateways, or calibrate beside a gateway,
+// did): with one fixed temporary name saves failed or renamed each other's half-written files.
+TEST(calib_store, ConcurrentSavesNeverShareATemporaryFile) {
+  TempDir dir;
+  const fs::path file = dir.path / "s.json";
+  ASSERT_TRUE(save_calibration(file, sample_calibration(1)));
+  constexpr int kSaves = 150;
+  pid_t pids[2];
+  for (int w = 0; w < 2; ++w) {
+    pids[w] = fork();
+    ASSERT_GE(pids[w], 0);
+    if (pids[w] == 0) {
+      int failed = 0;
+      for (int i = 0; i < kSaves; ++i) failed += save_calibration(file, sample_calibration(100 * (w + 1) + i)) ? 0 : 1;
+      _exit(failed > 255 ? 255 : failed);
+    }
+  }
+  for (pid_t pid : pids) {
+    int status = 0;
+    waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "saves that failed in one writer";
+  }
+  auto loaded = load_calibration(file);
+  ASSERT_TRUE(loaded) << loaded.error().message;
+  EXPECT_FALSE(loaded->from_backup);
+  EXPECT_FALSE(any_temporary_of(file)) << "every temporary file was renamed";
+}
+
 }  // namespace anglegw::calib

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -13,6 +14,7 @@
 #include <string>
 
 #include "anglegw/calib/store.hpp"
+#include "anglegw/calib/store_lock.hpp"
 #include "anglegw/config/binding.hpp"
 #include "anglegw/sim/simulator.hpp"
 #include "test_files.hpp"
@@ -333,4 +335,24 @@ TEST(CalibrateCli, JsonHasEveryFieldAndTheStoreIsWritten) {
 }
 
 }  // namespace
+// A store a gateway holds (its lock, here taken by this process) is not calibrated over: the
+// gateway would overwrite the new calibration at its next save. Exit 3, naming the holder's pid.
+TEST(CalibrateCli, RefusesAStoreAGatewayHolds) {
+  TempDir dir;
+  const fs::path log = dir.path() / "stepping.log", store = dir.path() / "calib.json";
+  const std::string config = (test::source_dir() / "sim/configs/simulate-eol-stepping.toml").string();
+  ASSERT_EQ(run_cli("simulate --config " + config + " --output " + log.string()), 0);
+  const std::string calibrate = "calibrate --method dft --log " + log.string() + " --calib " + store.string();
+  {
+    auto lock = calib::StoreLock::acquire(store);
+    ASSERT_TRUE(lock) << lock.error().message;
+    std::string out;
+    EXPECT_EQ(run_cli(calibrate + " 2>&1", &out), 3);
+    EXPECT_NE(out.find("in use by process " + std::to_string(::getpid())), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(store)) << "nothing written";
+  }
+  EXPECT_EQ(run_cli(calibrate + " >/dev/null"), 0) << "free once the gateway is gone";
+  EXPECT_TRUE(calib::load_calibration(store));
+}
+
 }  // namespace anglegw::eol

@@ -1,6 +1,6 @@
 #pragma once
-// Versioned JSON calibration store, one file per sensor. Writes are atomic (temporary file, fsync,
-// backup hard link, rename, directory fsync); loads validate schema, ranges and a CRC-32 checksum and
+// Versioned JSON calibration store, one file per sensor. Writes are atomic (a temporary file of a
+// unique name, fsync, backup hard link, rename, directory fsync); loads validate schema, ranges and a CRC-32 checksum and
 // fall back to the last good copy (FILE.bak) with a warning returned to the caller.
 
 #include <anglegw/calib/apply.hpp>
@@ -62,7 +62,9 @@ struct StoreHooks {
 [[nodiscard]] std::filesystem::path store_path_for(const std::filesystem::path& path, int sensor_number);
 
 [[nodiscard]] std::filesystem::path backup_path(const std::filesystem::path& path);
-[[nodiscard]] std::filesystem::path temporary_path(const std::filesystem::path& path);
+// Temporary files of a save are "<path>.tmp.XXXXXX", unique per save (mkstemp): two writers never
+// share one. A writer killed before its rename leaves one behind; it is never read.
+[[nodiscard]] std::filesystem::path temporary_prefix(const std::filesystem::path& path);
 
 Result<void, CalibError> save_calibration(const std::filesystem::path& path, const SensorCalibration& calibration,
                                           const StoreHooks& hooks = {});

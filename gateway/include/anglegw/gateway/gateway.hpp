@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "anglegw/calib/store_lock.hpp"
 #include "anglegw/common/error.hpp"
 #include "anglegw/common/result.hpp"
 #include "anglegw/config/binding.hpp"
@@ -84,7 +85,10 @@ class Gateway {
  private:
   Gateway() = default;
   struct Build;
-  [[nodiscard]] static Result<Build, Error> build(const config::GatewayConfig& config, const LogFunction& log);
+  // `held`: the store locks this gateway has (a reload keeps them); with `lock_stores`, every
+  // other store is locked before it is read (a store another process holds refuses the build).
+  [[nodiscard]] static Result<Build, Error> build(const config::GatewayConfig& config, const LogFunction& log,
+                                                  bool lock_stores, const std::vector<calib::StoreLock>& held);
   // Takes a build: its binding, pipelines and stores, a new store writer seeded with their state.
   void install(Build built);
   static CommandResult save_pipeline(void* context, const SensorPipeline& pipeline);
@@ -98,6 +102,7 @@ class Gateway {
   config::Binding binding_;  // the DBCs and each pipeline's roles (same order as pipelines_)
   std::vector<SensorPipeline> pipelines_;
   std::vector<std::filesystem::path> store_paths_;
+  std::vector<calib::StoreLock> locks_;  // one per store while persisting: one store, one gateway
   std::vector<std::uint64_t> posted_generation_;
   std::vector<std::int64_t> last_online_post_ns_;
   std::vector<WriteBudget> command_budgets_;  // per store: command writes (≤ 1/s, ≤ 30/h)
