@@ -90,18 +90,50 @@ SensorParams params_from(const json& j) {
   return p;
 }
 
+// A store is far smaller: more is not one (and is never read into memory).
+constexpr off_t kMaxStoreBytes = 16 << 20;
+
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+// The whole file, refused at once when it is not a regular file (a directory, /dev/zero, a FIFO
+// that would block the start): opened without blocking, judged by fstat of what was opened.
 Result<std::string, CalibError> read_file(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec) && !ec)
-    return unexpected(fail(CalibStatus::kNotFound, path.string() + ": no such file"));
-  if (std::filesystem::is_directory(path, ec))
-    return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot read: is a directory"));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot open: " + std::strerror(errno)));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return unexpected(fail(CalibStatus::kIoError, path.string() + ": read error"));
-  return ss.str();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  if (fd < 0) {
+    if (errno == ENOENT || errno == ENOTDIR) return unexpected(fail(CalibStatus::kNotFound, path.string() + ": no such file"));
+    return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot open: " + std::strerror(errno)));
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > kMaxStoreBytes) {
+    const std::string why = !S_ISREG(st.st_mode) ? std::string("is ") + file_kind(st.st_mode) + ", not a regular file"
+                                                 : "is larger than a calibration store can be (" +
+                                                       std::to_string(st.st_size) + " bytes)";
+    ::close(fd);
+    return unexpected(fail(CalibStatus::kIoError, path.string() + ": refused: " + why));
+  }
+  std::string text(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int error = errno;
+      ::close(fd);
+      return unexpected(fail(CalibStatus::kIoError, path.string() + ": read error: " + std::strerror(error)));
+    }
+    if (n == 0) break;  // shrank meanwhile: what is there is checked by the parser
+    done += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  text.resize(done);
+  return text;
 }
 
 CalibError sys_error(const std::string& what, const std::filesystem::path& p) {
@@ -304,17 +336,20 @@ Result<void, CalibError> save_calibration(const std::filesystem::path& path, con
   if (auto current = read_file(path); current && parse_calibration(*current)) {
     const std::filesystem::path link = tmp.string() + ".bak";
     if (::link(path.c_str(), link.c_str()) != 0) {
-      const CalibError e = sys_error("link backup", link);
-      ::unlink(tmp.c_str());
-      return unexpected(e);
-    }
-    if (::rename(link.c_str(), bak.c_str()) != 0) {
+      // ENOENT: another writer replaced the file meanwhile (and kept its own backup of it).
+      if (errno != ENOENT) {
+        const CalibError e = sys_error("link backup", link);
+        ::unlink(tmp.c_str());
+        return unexpected(e);
+      }
+    } else if (::rename(link.c_str(), bak.c_str()) != 0) {
       const CalibError e = sys_error("rename backup", bak);
       ::unlink(link.c_str());
       ::unlink(tmp.c_str());
       return unexpected(e);
+    } else {
+      ::unlink(link.c_str());  // rename() leaves it when the backup already was this very file
     }
-    ::unlink(link.c_str());  // rename() leaves it when the backup already was this very file
   }
   stage(hooks, "backup_linked");
   if (::rename(tmp.c_str(), path.c_str()) != 0) {

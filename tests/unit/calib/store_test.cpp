@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -284,7 +285,11 @@ TEST(calib_store, ConcurrentSavesNeverShareATemporaryFile) {
     ASSERT_GE(pids[w], 0);
     if (pids[w] == 0) {
       int failed = 0;
-      for (int i = 0; i < kSaves; ++i) failed += save_calibration(file, sample_calibration(100 * (w + 1) + i)) ? 0 : 1;
+      for (int i = 0; i < kSaves; ++i) {
+        auto saved = save_calibration(file, sample_calibration(100 * (w + 1) + i));
+        if (!saved) std::fprintf(stderr, "writer %d, save %d: %s\n", w, i, saved.error().message.c_str());
+        failed += saved ? 0 : 1;
+      }
       _exit(failed > 255 ? 255 : failed);
     }
   }
@@ -298,6 +303,26 @@ TEST(calib_store, ConcurrentSavesNeverShareATemporaryFile) {
   ASSERT_TRUE(loaded) << loaded.error().message;
   EXPECT_FALSE(loaded->from_backup);
   EXPECT_FALSE(any_temporary_of(file)) << "every temporary file was renamed";
+}
+
+// ------------------------------------------------------- stores that are not files (issue 14)
+
+// A directory, a FIFO and /dev/zero as the store are refused at once, naming the path; before,
+// the FIFO blocked the start and /dev/zero was read until memory ran out.
+TEST(calib_store, PathsThatAreNotRegularFilesAreRefusedAtOnce) {
+  TempDir dir;
+  const fs::path directory = dir.path / "a-directory.json";
+  fs::create_directory(directory);
+  const fs::path fifo = dir.path / "a-fifo.json";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  for (const fs::path& path : {directory, fifo, fs::path("/dev/zero")}) {
+    SCOPED_TRACE(path.string());
+    auto loaded = load_calibration(path);
+    ASSERT_FALSE(loaded);
+    EXPECT_EQ(loaded.error().status, CalibStatus::kIoError);
+    EXPECT_NE(loaded.error().message.find(path.string() + ": refused: is a"), std::string::npos) << loaded.error().message;
+    EXPECT_NE(loaded.error().message.find("not a regular file"), std::string::npos) << loaded.error().message;
+  }
 }
 
 }  // namespace anglegw::calib
