@@ -33,15 +33,20 @@ std::uint64_t stat(const Gateway& gateway, const char* key) {
   return nlohmann::json::parse(gateway.stats_json(0)).at(key).get<std::uint64_t>();
 }
 
-TEST(StoreBudget, AnHourOfSweepingWritesAtTheIntervalOnly) {
-  test::TempDir dir;
-  const auto store = dir.path() / "calib.json";
-  ASSERT_TRUE(calib::save_calibration(store, test::IdealSensor::store()));
-  test::IdealSensor sensor;
-  ASSERT_TRUE(sensor.open());
+// A configuration on `store`, written with the ideal sensor's EOL set, for its 10 ms frames.
+config::GatewayConfig on_ideal_store(const std::filesystem::path& store) {
+  EXPECT_TRUE(calib::save_calibration(store, test::IdealSensor::store()));
   config::GatewayConfig config;
   config.calib_path = store.string();
   config.sensors[0].input_cycle_ms = 10.0;
+  return config;
+}
+
+TEST(StoreBudget, AnHourOfSweepingWritesAtTheIntervalOnly) {
+  test::TempDir dir;
+  const config::GatewayConfig config = on_ideal_store(dir.path() / "calib.json");
+  test::IdealSensor sensor;
+  ASSERT_TRUE(sensor.open());
   auto gateway = Gateway::create(config, [](const std::string&, bool) {}, true);
   ASSERT_TRUE(gateway) << gateway.error();
   OutputBuffer out;
@@ -65,7 +70,8 @@ TEST(StoreBudget, AnHourOfSweepingWritesAtTheIntervalOnly) {
   EXPECT_LE(posts, 3600u / 60u) << "one periodic write per online_persist_interval_s (60 s)";
   EXPECT_GT(online_updates, 0u) << "the online state changed all along";
   EXPECT_LE(writes, 3600u / 60u + 2u) << "periodic (online_persist_interval_s = 60) + start + clean stop";
-  EXPECT_GE(writes, 30u) << "the online state is written at its interval";
+  EXPECT_GE(posts, 30u) << "the online state is written at its interval";
+  EXPECT_GE(writes, 2u) << "the start record and the clean stop at least (the writer keeps only the newest post)";
   EXPECT_EQ(stat(*gateway.value(), "store_failures"), 0u);
 }
 
@@ -99,13 +105,10 @@ TEST(StoreBudget, FailedSavesAreCountedRetriedAndTheAngleFlows) {
   const auto state = dir.path() / "state";
   std::filesystem::create_directory(state);
   const auto store = state / "calib.json";
-  ASSERT_TRUE(calib::save_calibration(store, test::IdealSensor::store()));
+  config::GatewayConfig config = on_ideal_store(store);
+  config.sensors[0].online_persist_interval_s = 10.0;
   test::IdealSensor sensor;
   ASSERT_TRUE(sensor.open());
-  config::GatewayConfig config;
-  config.calib_path = store.string();
-  config.sensors[0].input_cycle_ms = 10.0;
-  config.sensors[0].online_persist_interval_s = 10.0;
   test::GatewayHarness h(config);
   ASSERT_TRUE(h.ok());
   h.gateway().start();  // the start record, while the directory is there
