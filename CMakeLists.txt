@@ -13,7 +13,7 @@ option(ANGLEGW_WERROR "Treat warnings as errors" OFF)
 option(ANGLEGW_BUILD_TESTS "Build the unit and vcan tests" ON)
 option(ANGLEGW_BUILD_BENCH "Build the benchmarks" ON)
 option(ANGLEGW_BUILD_FUZZ "Build libFuzzer targets (clang only)" OFF)
-set(ANGLEGW_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined' or 'undefined'")
+set(ANGLEGW_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined', 'undefined' or 'thread'")
 
 # Results must equal cantools' to the last bit: no fused multiply-add anywhere.
 add_compile_options(-ffp-contract=off -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)

@@ -4,6 +4,8 @@
 #   2. `ci` preset (gcc, -Werror): every target built, unit tests natively, the Debian package
 #      built from it (cpack), checked, installed and purged
 #   3. `asan` preset (clang ASan+UBSan): unit tests natively, each fuzzer for FUZZ_SECONDS
+#   3b. `tsan` preset (clang ThreadSanitizer): the targets of the threaded tests only (unit_gateway:
+#      the store writer's thread beside the gateway), and those tests
 #   4. `ubsan` preset (clang UBSan): vcan tests on vcan (native, or inside User-Mode Linux, where
 #      ASan cannot map its shadow memory)
 # VCAN_PRESETS="ci ubsan" runs the vcan tests from the gcc build too.
@@ -126,6 +128,19 @@ if build asan; then
   [ ${#fuzz_pids[@]} -gt 0 ] || echo "test.sh: no fuzzers built yet"
 else
   failures+=("build-asan")
+fi
+
+# The threaded tests: the store writer thread under the gateway (saves, flushes, back-off, reloads,
+# commands, the lock). Fork-based kill tests stay out (a forked child of a threaded process is
+# outside what ThreadSanitizer follows).
+tsan_tests='^([A-Za-z]+/)?(StoreWriter|StoreBudget|StoreLock|Restart|Commands|Reload)[A-Za-z]*\.'
+step "build: tsan preset (clang ThreadSanitizer) for the threaded tests"
+if build tsan unit_gateway; then
+  step "threaded tests (tsan, native)"
+  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
+    run_ctest unit-tsan -- --test-dir build/tsan -L unit -R "$tsan_tests" -j "$jobs"
+else
+  failures+=("build-tsan")
 fi
 
 if [[ " $vcan_presets " == *" ubsan "* ]]; then
