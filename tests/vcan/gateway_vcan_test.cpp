@@ -551,8 +551,10 @@ TEST_F(GatewayVcan, CommandsOverVcanAreAcknowledgedAndEffective) {
   // At rest at 50°: SET_ZERO (done), a corrupted one (refused E2E), SAVE (done), RESET_ONLINE (done).
   const std::vector<std::pair<double, Frame>> script{{1.0, command(1, 5, false)},
                                                      {1.3, command(1, 6, true)},
-                                                     {1.6, command(4, 7, false)},
-                                                     {1.9, command(3, 8, false)}};
+                                                     // SAVE a second after SET_ZERO's write:
+                                                     // the store's write budget (1/s)
+                                                     {2.15, command(4, 7, false)},
+                                                     {2.35, command(3, 8, false)}};
   std::size_t next = 0;
   const Traffic traffic = drive(2.5, 50.0, [&](double t_s, anglegw::protocol::Transport& tx) {
     if (next < script.size() && t_s >= script[next].first) {
