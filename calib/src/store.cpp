@@ -2,6 +2,7 @@
 #include <anglegw/calib/store.hpp>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -89,18 +90,50 @@ SensorParams params_from(const json& j) {
   return p;
 }
 
+// A store is far smaller: more is not one (and is never read into memory).
+constexpr off_t kMaxStoreBytes = 16 << 20;
+
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+// The whole file, refused at once when it is not a regular file (a directory, /dev/zero, a FIFO
+// that would block the start): opened without blocking, judged by fstat of what was opened.
 Result<std::string, CalibError> read_file(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec) && !ec)
-    return unexpected(fail(CalibStatus::kNotFound, path.string() + ": no such file"));
-  if (std::filesystem::is_directory(path, ec))
-    return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot read: is a directory"));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot open: " + std::strerror(errno)));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return unexpected(fail(CalibStatus::kIoError, path.string() + ": read error"));
-  return ss.str();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  if (fd < 0) {
+    if (errno == ENOENT || errno == ENOTDIR) return unexpected(fail(CalibStatus::kNotFound, path.string() + ": no such file"));
+    return unexpected(fail(CalibStatus::kIoError, path.string() + ": cannot open: " + std::strerror(errno)));
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > kMaxStoreBytes) {
+    const std::string why = !S_ISREG(st.st_mode) ? std::string("is ") + file_kind(st.st_mode) + ", not a regular file"
+                                                 : "is larger than a calibration store can be (" +
+                                                       std::to_string(st.st_size) + " bytes)";
+    ::close(fd);
+    return unexpected(fail(CalibStatus::kIoError, path.string() + ": refused: " + why));
+  }
+  std::string text(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int error = errno;
+      ::close(fd);
+      return unexpected(fail(CalibStatus::kIoError, path.string() + ": read error: " + std::strerror(error)));
+    }
+    if (n == 0) break;  // shrank meanwhile: what is there is checked by the parser
+    done += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  text.resize(done);
+  return text;
 }
 
 CalibError sys_error(const std::string& what, const std::filesystem::path& p) {
@@ -141,6 +174,7 @@ std::string serialize_calibration(const SensorCalibration& c) {
   doc["turn_count"] = c.turn_count;
   doc["angle_deg"] = c.angle_deg;
   doc["has_turn_state"] = c.has_turn_state;
+  doc["clean_stop"] = c.clean_stop;
   doc["radius_band"] = {{"min", c.radius_band.min}, {"max", c.radius_band.max}};
   doc["harmonic_correction"] = c.harmonic_correction;
   json eol = json::array();
@@ -190,6 +224,8 @@ Result<SensorCalibration, CalibError> parse_calibration(std::string_view input) 
     c.angle_deg = number(doc, "angle_deg", -1e7, 1e7);
     c.has_turn_state = doc.contains("has_turn_state") && doc.at("has_turn_state").is_boolean() &&
                        doc.at("has_turn_state").get<bool>();
+    // Absent in stores of earlier versions: they cannot say the gateway stopped cleanly.
+    c.clean_stop = doc.contains("clean_stop") && doc.at("clean_stop").is_boolean() && doc.at("clean_stop").get<bool>();
     if (!doc.contains("radius_band")) bad("missing \"radius_band\"");
     c.radius_band.min = number(doc.at("radius_band"), "min", 0.0, 100.0);
     c.radius_band.max = number(doc.at("radius_band"), "max", 0.0, 100.0);
@@ -246,21 +282,29 @@ std::filesystem::path backup_path(const std::filesystem::path& path) {
   return p;
 }
 
-std::filesystem::path temporary_path(const std::filesystem::path& path) {
+std::filesystem::path temporary_prefix(const std::filesystem::path& path) {
   std::filesystem::path p = path;
-  p += ".tmp";
+  p += ".tmp.";
   return p;
 }
 
 Result<void, CalibError> save_calibration(const std::filesystem::path& path, const SensorCalibration& calibration,
                                           const StoreHooks& hooks) {
   const std::string data = serialize_calibration(calibration);
-  const std::filesystem::path tmp = temporary_path(path);
   const std::filesystem::path bak = backup_path(path);
   std::filesystem::path dir = path.parent_path();
 
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // A name no other writer uses (mkstemp: O_EXCL), readable like the store.
+  std::string name = temporary_prefix(path).string() + "XXXXXX";
+  const int fd = ::mkostemp(name.data(), O_CLOEXEC);
+  const std::filesystem::path tmp = name;
   if (fd < 0) return unexpected(sys_error("create", tmp));
+  if (::fchmod(fd, 0644) != 0) {
+    const CalibError e = sys_error("chmod", tmp);
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return unexpected(e);
+  }
   std::size_t done = 0;
   while (done < data.size()) {
     const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
@@ -279,17 +323,40 @@ Result<void, CalibError> save_calibration(const std::filesystem::path& path, con
     ::unlink(tmp.c_str());
     return unexpected(e);
   }
-  if (::close(fd) != 0) return unexpected(sys_error("close", tmp));
+  if (::close(fd) != 0) {
+    const CalibError e = sys_error("close", tmp);
+    ::unlink(tmp.c_str());
+    return unexpected(e);
+  }
   stage(hooks, "tmp_written");
 
   // Keep the current file as the last good copy, but only when it is good: a corrupt main file must
-  // not replace a good backup. link() is atomic; the main file is never absent.
+  // not replace a good backup. A hard link under a unique name, renamed over the backup: the main
+  // file and a backup are never absent.
   if (auto current = read_file(path); current && parse_calibration(*current)) {
-    if (::unlink(bak.c_str()) != 0 && errno != ENOENT) return unexpected(sys_error("remove", bak));
-    if (::link(path.c_str(), bak.c_str()) != 0) return unexpected(sys_error("link backup", bak));
+    const std::filesystem::path link = tmp.string() + ".bak";
+    if (::link(path.c_str(), link.c_str()) != 0) {
+      // ENOENT: another writer replaced the file meanwhile (and kept its own backup of it).
+      if (errno != ENOENT) {
+        const CalibError e = sys_error("link backup", link);
+        ::unlink(tmp.c_str());
+        return unexpected(e);
+      }
+    } else if (::rename(link.c_str(), bak.c_str()) != 0) {
+      const CalibError e = sys_error("rename backup", bak);
+      ::unlink(link.c_str());
+      ::unlink(tmp.c_str());
+      return unexpected(e);
+    } else {
+      ::unlink(link.c_str());  // rename() leaves it when the backup already was this very file
+    }
   }
   stage(hooks, "backup_linked");
-  if (::rename(tmp.c_str(), path.c_str()) != 0) return unexpected(sys_error("rename", tmp));
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const CalibError e = sys_error("rename", tmp);
+    ::unlink(tmp.c_str());
+    return unexpected(e);
+  }
   stage(hooks, "renamed");
   if (auto r = fsync_dir(dir); !r) return r;
   stage(hooks, "dir_synced");

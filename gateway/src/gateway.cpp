@@ -14,6 +14,7 @@ struct Gateway::Build {
   config::Binding binding;
   std::vector<SensorPipeline> pipelines;
   std::vector<std::filesystem::path> store_paths;
+  std::vector<calib::StoreLock> locks;  // the stores not locked before
 };
 
 namespace {
@@ -55,7 +56,8 @@ std::optional<FdOutput> fd_output(const config::Binding& binding) {
 
 }  // namespace
 
-Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log) {
+Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config, const LogFunction& log,
+                                             bool lock_stores, const std::vector<calib::StoreLock>& held) {
   if (auto valid = config::validate(config); !valid) return unexpected(valid.error());
   Build build;
   build.config = config;
@@ -65,6 +67,12 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
   for (const config::SensorConfig& sensor : config.sensors) {
     if (!sensor.enabled) continue;
     const std::filesystem::path store = calib::store_path_for(config.calib_path, sensor.number);
+    const bool already_held = std::any_of(held.begin(), held.end(), [&](const auto& l) { return l.store() == store; });
+    if (lock_stores && !already_held) {
+      auto lock = calib::StoreLock::acquire(store);
+      if (!lock) return unexpected(calib::to_error(lock.error()).with_context("sensor " + std::to_string(sensor.number)));
+      build.locks.push_back(std::move(lock.value()));
+    }
     auto stored = load_store(store, sensor, log);
     if (!stored) return unexpected(stored.error());
     auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
@@ -89,7 +97,7 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
 
 Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayConfig& config, LogFunction log,
                                                         bool persist) {
-  auto built = build(config, log);
+  auto built = build(config, log, persist, {});
   if (!built) return unexpected(built.error());
   std::unique_ptr<Gateway> gateway(new Gateway());
   gateway->log_ = std::move(log);
@@ -104,32 +112,69 @@ void Gateway::install(Build built) {
   binding_ = std::move(built.binding);
   pipelines_ = std::move(built.pipelines);
   store_paths_ = built.store_paths;
+  // The locks of the stores in use now: kept from before, or taken by the build.
+  std::vector<calib::StoreLock> locks;
+  for (const auto& path : store_paths_) {
+    for (auto* pool : {&locks_, &built.locks}) {
+      const auto it = std::find_if(pool->begin(), pool->end(), [&](const auto& l) { return l.store() == path; });
+      if (it == pool->end()) continue;
+      locks.push_back(std::move(*it));
+      pool->erase(it);
+      break;
+    }
+  }
+  locks_ = std::move(locks);
   posted_generation_.assign(pipelines_.size(), 0);
   last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
+  command_budgets_.assign(pipelines_.size(), WriteBudget{});
   std::vector<calib::SensorCalibration> contents;
   for (auto& pipeline : pipelines_) {
     pipeline.set_save_function(persist_ ? &Gateway::save_pipeline : nullptr, this);
     contents.push_back(pipeline.calibration_for_store());
   }
-  if (persist_) store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents), log_);
+  if (persist_) store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents));
 }
 
 Gateway::~Gateway() {
   if (unflushed_) flush_stores();
 }
 
-bool Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
+CommandResult Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
   auto* gateway = static_cast<Gateway*>(context);
   for (std::size_t i = 0; i < gateway->pipelines_.size(); ++i) {
     if (&gateway->pipelines_[i] != &pipeline) continue;
+    if (!gateway->store_writer_) return CommandResult::kFailedStore;
+    if (!gateway->command_budgets_[i].take(gateway->now_ns_)) return CommandResult::kRefusedBusy;
     gateway->posted_generation_[i] = pipeline.persist_state().generation;
-    return gateway->store_writer_ && gateway->store_writer_->save_now(i, pipeline.calibration_for_store());
+    return gateway->store_writer_->save_now(i, pipeline.calibration_for_store()) ? CommandResult::kDone
+                                                                                   : CommandResult::kFailedStore;
   }
-  return false;
+  return CommandResult::kFailedStore;
+}
+
+void Gateway::drain_store_messages() noexcept {
+  if (!store_writer_ || !store_writer_->has_messages()) return;
+  try {
+    for (const auto& message : store_writer_->take_messages()) log_(message.text, message.error);
+  } catch (...) {
+    // A log sink that throws loses its lines, never the gateway.
+  }
+}
+
+void Gateway::start() noexcept {
+  if (started_) return;
+  started_ = true;
+  try {
+    write_start_records();
+  } catch (...) {
+    // Only the log sink can throw here; the records are written or distrusted all the same.
+  }
 }
 
 void Gateway::process(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept {
+  if (!started_) [[unlikely]] start();
   unflushed_ = true;
+  now_ns_ = now_ns;
   for (auto& pipeline : pipelines_) {
     if (pipeline.accepts(frame)) {
       pipeline.on_frame(frame, now_ns, out);
@@ -139,6 +184,7 @@ void Gateway::process(const protocol::Frame& frame, std::int64_t now_ns, OutputB
 }
 
 void Gateway::tick(std::int64_t now_ns, OutputBuffer& out) noexcept {
+  if (!started_) [[unlikely]] start();
   unflushed_ = true;
   for (auto& pipeline : pipelines_) {
     if (pipeline.next_deadline_ns() <= now_ns || pipeline.next_deadline_ns() == std::numeric_limits<std::int64_t>::max()) {
@@ -156,33 +202,54 @@ std::int64_t Gateway::next_deadline_ns() const noexcept {
 void Gateway::persist(std::int64_t now_ns) noexcept {
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    pipelines_[i].set_store_counts(store_writer_->writes(i), store_writer_->failures(i));
+    // The start record was just written: the first periodic write is one interval later.
+    if (last_online_post_ns_[i] == std::numeric_limits<std::int64_t>::min()) last_online_post_ns_[i] = now_ns;
     const PersistState& state = pipelines_[i].persist_state();
     if (state.generation == posted_generation_[i]) continue;
     const auto interval_ns = static_cast<std::int64_t>(pipelines_[i].config().online_persist_interval_s * 1e9);
-    const bool urgent = state.urgent_generation > posted_generation_[i];
-    const bool interval_due = last_online_post_ns_[i] == std::numeric_limits<std::int64_t>::min() ||
-                              now_ns - last_online_post_ns_[i] >= interval_ns;
-    if (!urgent && !interval_due) continue;
-    if (!urgent) last_online_post_ns_[i] = now_ns;
+    // A command's change goes at once while the budget allows, else with the next periodic write.
+    const bool urgent = state.urgent_generation > posted_generation_[i] && command_budgets_[i].take(now_ns);
+    if (!urgent && now_ns - last_online_post_ns_[i] < interval_ns) continue;
+    last_online_post_ns_[i] = now_ns;
     store_writer_->post(i, state);
     ++store_posts_;
     posted_generation_[i] = state.generation;
   }
+  drain_store_messages();
+}
+
+void Gateway::write_start_records() {
+  if (!store_writer_) return;
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    const bool saved = store_writer_->save_now(i, pipelines_[i].calibration_for_store());
+    drain_store_messages();
+    if (saved) continue;
+    log_(store_paths_[i].string() + ": cannot record that a gateway holds the store; sensor " +
+             std::to_string(pipelines_[i].sensor_number()) + " does not trust a stored turn",
+         true);
+    pipelines_[i].distrust_turn();
+  }
+  unflushed_ = true;  // a stop before any frame still writes the clean-stop record
 }
 
 void Gateway::flush_stores() {
-  if (unflushed_) write_stores();
+  if (unflushed_) write_stores(true);
 }
 
-void Gateway::write_stores() {
+void Gateway::write_stores(bool clean_stop) {
   unflushed_ = false;
   if (!store_writer_) return;
   for (std::size_t i = 0; i < pipelines_.size(); ++i) {
-    // The current state, not the last posted snapshot (which lags the angle by up to 30°).
-    store_writer_->replace(i, pipelines_[i].calibration_for_store());
+    // The current state, not the last posted snapshot (which lags the angle).
+    store_writer_->replace(i, pipelines_[i].calibration_for_store(clean_stop));
     posted_generation_[i] = pipelines_[i].persist_state().generation;
   }
   store_writer_->flush();
+  drain_store_messages();
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    pipelines_[i].set_store_counts(store_writer_->writes(i), store_writer_->failures(i));
+  }
 }
 
 Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool output_can_fd) {
@@ -197,7 +264,7 @@ Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool ou
   }
   // The stores as they are on disk now (a calibration written since start applies); the runtime
   // state comes from the running pipelines, which are newer than any store.
-  auto built = build(config, log_);
+  auto built = build(config, log_, persist_, locks_);
   if (!built) return unexpected(built.error());
   if (!output_can_fd) {
     if (const auto fd = fd_output(built->binding)) {
@@ -213,7 +280,7 @@ Result<void, Error> Gateway::reload(const config::GatewayConfig& config, bool ou
     }
   }
   install(std::move(built.value()));
-  write_stores();  // the state under the new configuration (and store paths), at once
+  write_stores(false);  // the state under the new configuration (and store paths), at once
   return {};
 }
 
@@ -273,6 +340,8 @@ std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* lin
                        {"commands", c.commands},
                        {"commands_refused", c.commands_refused},
                        {"online_updates", c.online_updates},
+                       {"store_writes", c.store_writes},
+                       {"store_failures", c.store_failures},
                        {"calibrated", pipeline.calibrated()},
                        {"turn_unknown", pipeline.turn_unknown()},
                        {"angle_deg", pipeline.last_angle_deg()},

@@ -15,9 +15,6 @@ namespace {
 constexpr std::int64_t kNsPerMs = 1'000'000;
 constexpr std::int64_t kDefaultCyclicAngleNs = 10 * kNsPerMs;  // cyclic ANGLE_OUT without a period
 constexpr std::int64_t kDefaultInputCycleNs = kNsPerMs;         // SENSOR_RAW without a period
-// Persist the angle when it moved this far from the stored one, so a restart at rest always
-// finds it within the ±90° continuity window.
-constexpr double kPersistAngleStepDeg = 30.0;
 
 // Both modes work in whole microseconds (candump resolution): live and replay agree.
 std::int64_t to_microsecond_grid(std::int64_t timestamp_ns) { return timestamp_ns / 1000 * 1000; }
@@ -71,9 +68,14 @@ Result<SensorPipeline, Error> SensorPipeline::create(const config::SensorConfig&
   state.calibration = std::move(calibration.value());
   if (stored) {
     state.angle.zero_offset_deg = stored->zero_offset_deg;
+    // A gateway held this store before: its turn is trusted only after a clean stop, and only
+    // when the configuration opts in (one sensor cannot see whole turns made while it was off).
     if (stored->has_turn_state) {
-      state.angle.tracker.restore({stored->turn_count, stored->angle_deg});
-      state.angle.last_persisted_angle_deg = stored->angle_deg;
+      if (config.restore_turn_after_clean_stop && stored->clean_stop) {
+        state.angle.tracker.restore({stored->turn_count, stored->angle_deg});
+      } else {
+        state.angle.tracker.mark_unknown();
+      }
     }
   }
   pipeline.apply_configuration();
@@ -285,10 +287,9 @@ inline void SensorPipeline::use_sample(const Sample& sample, std::int64_t now_ns
     a.last_rate_deg_s = shaft_rate_deg_s;
     a.have_valid = true;
   }
-  if (turn.turn_changed || turn.settled_by_policy ||
-      std::fabs(a.tracker.state().angle_deg - a.last_persisted_angle_deg) > kPersistAngleStepDeg) {
-    mark_persist(true);
-  }
+  // The turn is written with the next periodic write (a restart after an unclean stop never
+  // trusts it; a clean stop writes the exact one): no write per turn or per degree.
+  if (turn.turn_changed || turn.settled_by_policy) mark_persist(false);
   ++s.counters.used;
 }
 
@@ -410,9 +411,10 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
       if (!state_.calibration.reset_online()) return CommandResult::kRefusedNoEolSet;
       break;
     case Command::kSave:
-      mark_persist(true);
+      // The owner writes the current state itself; no urgent mark, so a SAVE refused for the
+      // write budget queues no write that would take the next second's budget.
       if (!save_function_) return CommandResult::kFailedStore;
-      return save_function_(save_context_, *this) ? CommandResult::kDone : CommandResult::kFailedStore;
+      return save_function_(save_context_, *this);
     default:
       return CommandResult::kRefusedUnknownCommand;
   }
@@ -431,20 +433,18 @@ void SensorPipeline::mark_persist(bool urgent) noexcept {
   s.persist.zero_offset_deg = s.angle.zero_offset_deg;
   s.persist.online = s.calibration.online();
   ++s.persist.generation;
-  if (urgent) {
-    s.persist.urgent_generation = s.persist.generation;
-    s.angle.last_persisted_angle_deg = turn.angle_deg;
-  }
+  if (urgent) s.persist.urgent_generation = s.persist.generation;
 }
 
-calib::SensorCalibration SensorPipeline::calibration_for_store() const {
+calib::SensorCalibration SensorPipeline::calibration_for_store(bool clean_stop) const {
   const AngleState& a = state_.angle;
   calib::SensorCalibration calibration = state_.calibration.stored();
   const TurnState turn = a.tracker.state();
   calibration.turn_count = turn.turn_count;
   calibration.angle_deg = turn.angle_deg;
   calibration.zero_offset_deg = a.zero_offset_deg;
-  calibration.has_turn_state = a.tracker.has_angle();
+  calibration.has_turn_state = true;  // a gateway held the store: it is no longer fresh from calibrate
+  calibration.clean_stop = clean_stop && a.tracker.has_angle() && !a.tracker.turn_unknown() && !a.turn_reset_unpublished;
   calibration.radius_band = {config_.radius_min, config_.radius_max};
   if (state_.calibration.has_corrector()) calibration.online = state_.calibration.online();
   if (!state_.calibration.has_eol()) calibration.eol.clear();
@@ -490,6 +490,8 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
   report.input_saturated = s.counters.input_saturated;
   report.input_e2e = input_e2e_counters();
   report.uptime_s = (now_ns - s.schedule.start_ns()) / 1'000'000'000;
+  report.store_writes = s.counters.store_writes;
+  report.store_failures = s.counters.store_failures;
   protocol::Frame frame;
   if (!state_.pages.next_status(*roles_, report, frame)) return;
   frame.timestamp_ns = now_ns;

@@ -62,8 +62,12 @@ bool StatusPages::next_status(const protocol::ResolvedRoles& roles, const Status
     case 7:
       write_rolling(roles, Role::kSaturated, report.input_saturated, payload);
       break;
-    default:
+    case 5:
       write_rolling(roles, Role::kUptime, static_cast<std::uint64_t>(std::max<std::int64_t>(report.uptime_s, 0)), payload);
+      break;
+    default:
+      write_rolling(roles, Role::kStoreWrites, report.store_writes, payload);
+      write_rolling(roles, Role::kStoreFailures, report.store_failures, payload);
       break;
   }
   return true;

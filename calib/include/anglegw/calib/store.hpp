@@ -1,6 +1,6 @@
 #pragma once
-// Versioned JSON calibration store, one file per sensor. Writes are atomic (temporary file, fsync,
-// backup hard link, rename, directory fsync); loads validate schema, ranges and a CRC-32 checksum and
+// Versioned JSON calibration store, one file per sensor. Writes are atomic (a temporary file of a
+// unique name, fsync, backup hard link, rename, directory fsync); loads validate schema, ranges and a CRC-32 checksum and
 // fall back to the last good copy (FILE.bak) with a warning returned to the caller.
 
 #include <anglegw/calib/apply.hpp>
@@ -37,6 +37,10 @@ struct SensorCalibration {
   std::int64_t turn_count = 0;   // persisted multi-turn state of the gateway
   double angle_deg = 0.0;        // multi-turn angle (before the zero offset) at the last save
   bool has_turn_state = false;   // turn_count/angle_deg were written by a gateway (not just an EOL run)
+  // The gateway that held the store stopped cleanly with a known turn and wrote turn_count/angle_deg
+  // as its last act. Every other gateway write (start, periodic, command) says false, so a store
+  // left by kill -9, a crash or a power cut never says true.
+  bool clean_stop = false;
   RadiusBand radius_band;
   bool harmonic_correction = true;
 
@@ -58,7 +62,9 @@ struct StoreHooks {
 [[nodiscard]] std::filesystem::path store_path_for(const std::filesystem::path& path, int sensor_number);
 
 [[nodiscard]] std::filesystem::path backup_path(const std::filesystem::path& path);
-[[nodiscard]] std::filesystem::path temporary_path(const std::filesystem::path& path);
+// Temporary files of a save are "<path>.tmp.XXXXXX", unique per save (mkstemp): two writers never
+// share one. A writer killed before its rename leaves one behind; it is never read.
+[[nodiscard]] std::filesystem::path temporary_prefix(const std::filesystem::path& path);
 
 Result<void, CalibError> save_calibration(const std::filesystem::path& path, const SensorCalibration& calibration,
                                           const StoreHooks& hooks = {});

@@ -101,6 +101,8 @@ enum class Role : std::uint8_t {
   kInputTimeouts,      // INPUT_TIMEOUTS      page 4
   kUptime,             // UPTIME              page 5
   kSaturated,          // SATURATED           page 7
+  kStoreWrites,        // STORE_WRITES        page 6
+  kStoreFailures,      // STORE_FAILURES      page 6
   // kCalibParams (multiplexed: write kCalibPage first)
   kCalibPage,          // CALIB_PAGE
   kParamsCalibSource,  // CALIB_SOURCE
@@ -119,7 +121,7 @@ enum class Role : std::uint8_t {
   kAckSequence,  // SEQUENCE
   kAckResult,    // RESULT
 };
-inline constexpr std::size_t kRoleCount = 46;
+inline constexpr std::size_t kRoleCount = 48;
 
 enum class BindingKind : std::uint8_t {
   kDirect,         // "direct"
