@@ -441,6 +441,7 @@ TEST_F(GatewayVcan, SimulatorFaultsAreCountedAndFlagged) {
   ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   Codec codec;
   {
+    Candump in("vcan0", dir_ / "vcan0.log");
     Candump out("vcan1", dir_ / "vcan1.log");
     settle();
     auto gateway = start_gateway();
@@ -451,11 +452,21 @@ TEST_F(GatewayVcan, SimulatorFaultsAreCountedAndFlagged) {
         << read_text(dir_ / "simulate.out");
     std::this_thread::sleep_for(std::chrono::milliseconds(1200));  // one more --stats line
     EXPECT_EQ(out.stop(), 0);
+    EXPECT_EQ(in.stop(), 0);
     EXPECT_EQ(gateway->stop(SIGTERM), 0);
   }
   const auto truth = read_truth(dir_ / "truth.csv");
   const auto frames = with_id(read_log(dir_ / "vcan1.log"), kAngleOut);
   ASSERT_EQ(frames.size(), truth.size()) << "faulty frames yield an ANGLE_OUT too";
+  // Silences the counter cannot explain: the sender (a process of the same one-CPU UML) really
+  // paused longer than (counter_max_delta 3 + 1.5) cycles of 5 ms, seen in the kernel's receive
+  // times. The gateway must resynchronise there and only there.
+  const auto inputs = with_id(read_log(dir_ / "vcan0.log"), kSensorRaw);
+  ASSERT_EQ(inputs.size(), truth.size());
+  int silences = 0;
+  for (std::size_t i = 1; i < inputs.size(); ++i) {
+    if (inputs[i].frame.timestamp_ns - inputs[i - 1].frame.timestamp_ns > 4'500'000 * 5) ++silences;
+  }
   std::map<std::string, std::size_t> faulty, invalid;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     if (truth[i].fault.empty()) continue;
@@ -473,7 +484,8 @@ TEST_F(GatewayVcan, SimulatorFaultsAreCountedAndFlagged) {
   EXPECT_EQ(j["rejected_crc"].get<int>(), 2);
   EXPECT_EQ(j["rejected_repeated"].get<int>(), 1);
   EXPECT_EQ(j["lost"].get<int>(), 2 + 2 + 2) << "2 behind the bad CRCs + 2 dropped + 2 counter values skipped";
-  EXPECT_EQ(j["resync"].get<int>(), 0) << "every gap is explained by the counter";
+  EXPECT_LE(j["resync"].get<int>(), silences) << "every gap but a real silence is explained by the counter";
+  std::printf("sender silences beyond the counter's reach: %d; resyncs %d\n", silences, j["resync"].get<int>());
   EXPECT_EQ(j["status_faults"].get<int>(), 3 + 3) << "saturated + magnet loss";
   EXPECT_GE(j["stuck_faults"].get<int>(), 45);
   EXPECT_LE(j["stuck_faults"].get<int>(), 52);
