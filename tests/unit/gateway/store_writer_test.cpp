@@ -23,7 +23,10 @@ TEST(StoreWriter, ASaveThatThrowsIsAFailureNotTerminate) {
   state.generation = 1;
   writer.post(0, state);
   writer.flush();
-  EXPECT_EQ(writer.failures(0), 1u);
+  // One attempt for the post, unless the worker took it before the flush: then the flush makes its
+  // own last attempt, back-off or not (as at a clean stop). Either way counted, never terminate.
+  EXPECT_GE(writer.failures(0), 1u);
+  EXPECT_LE(writer.failures(0), 2u);
   EXPECT_EQ(writer.writes(0), 0u);
   ASSERT_TRUE(writer.has_messages());
   const auto messages = writer.take_messages();
