@@ -247,7 +247,7 @@ inline bool SensorPipeline::check_sample(std::span<const std::uint8_t> payload, 
                        1e-9;
   sample.gap_beyond_half_turn = gap_s * config_.max_rate_deg_s > 180.0;
   const bool long_gap = !a.have_valid || sample.gap_beyond_half_turn;
-  if (a.have_valid && long_gap) s.angle.tracker.mark_gap();
+  if (a.have_valid && long_gap) s.angle.tracker.mark_gap(gap_s * config_.max_rate_deg_s);
   // The first accepted estimate of an uncalibrated sensor moves its angle at once (the raw atan2's
   // error, under 180°): that step is the calibration's, not the shaft's.
   const bool calibration_step = a.calibration_engaged;

@@ -23,8 +23,15 @@ void TurnTracker::restore(const TurnState& state) {
   check_pending_ = true;
 }
 
-void TurnTracker::mark_gap() {
-  if (has_angle_) check_pending_ = true;
+void TurnTracker::mark_gap(double reach_deg) {
+  if (!has_angle_) return;
+  // A step s after the gap may be s ± 360° once the shaft can have turned 270°: the ±90° rule
+  // would take a whole-turn error for continuity.
+  if (!(reach_deg < kMaxReachForRecheckDeg)) {
+    mark_unknown();
+    return;
+  }
+  check_pending_ = true;
 }
 
 void TurnTracker::mark_unknown() {

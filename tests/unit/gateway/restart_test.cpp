@@ -462,8 +462,19 @@ TEST(InputGap, LongGapWithTheWheelMovedFarSetsTurnUnknown) {
   EXPECT_TRUE(run.unknown_at_end);
 }
 
-TEST(InputGap, LongGapWithTheWheelMovedLittleContinues) {
+// 300 ms at max_rate 2000 °/s: the shaft may have turned 600°, so a 60° step may be −300° or
+// +420°: the turn is unknown however little it seems to have moved (it was kept before).
+TEST(InputGap, LongGapThatCanHideATurnIsUnknownEvenWhenTheWheelSeemsToHaveMovedLittle) {
   const GapRun run = run_gap(0.3, 60.0);
+  ASSERT_EQ(run.after.size(), 500u);
+  EXPECT_TRUE(run.after.front().turn_unknown);
+  for (const auto& a : run.after) ASSERT_FALSE(a.valid);
+  EXPECT_TRUE(run.unknown_at_end);
+}
+
+// 120 ms: the shaft may have turned 240° (< 270°), so a step within ±90° is the motion itself.
+TEST(InputGap, LongGapWithTheWheelMovedLittleContinues) {
+  const GapRun run = run_gap(0.12, 60.0);
   ASSERT_EQ(run.after.size(), 500u);
   for (std::size_t i = 0; i < run.after.size(); ++i) {
     ASSERT_FALSE(run.after[i].turn_unknown) << "frame " << i;

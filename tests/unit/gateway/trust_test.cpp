@@ -285,5 +285,47 @@ TEST(Trust, SetTemperatureIsTheInterpolationPointInUse) {
   EXPECT_NEAR(*status_t, 100.0, 0.01) << "GW_STATUS keeps the sensor's own temperature";
 }
 
+// Within one run, an input gap in which the shaft may have turned 270° or more (gap × max_rate):
+// a step of s after the gap may be s ± 360°, so one sensor cannot know the turn. The shaft turns at
+// 1500 °/s (within max_rate 2000 °/s) and the sensor falls silent for 200 ms (300° of motion, seen
+// as a −60° step). Before: the tracker's ±90° re-check took the step, and the angle went out valid
+// one turn off. A short gap (reach < 270°) still recovers with the right turn.
+TEST(Trust, AGapThatCanHideAWholeTurnMakesTheTurnUnknownNeverWrong) {
+  test::TempDir dir;
+  Generator gen(20261219);
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", eol_store(gen.sensor, {25.0})));
+  GatewayHarness harness(config_in(dir));
+  ASSERT_TRUE(harness.ok());
+  double theta = 0.0;
+  std::size_t valid_wrong = 0, valid_after_long_gap = 0, unknown_after_long_gap = 0;
+  const auto feed_at = [&](double rate_deg_s, int frames, bool after_long_gap) {
+    for (int i = 0; i < frames; ++i) {
+      theta += rate_deg_s * 1e-3;
+      harness.feed(gen.next(theta), theta);
+      const auto& a = harness.angles[0].back();
+      if (a.valid && std::fabs(a.angle_deg - theta) > 0.5) ++valid_wrong;
+      if (after_long_gap && a.valid) ++valid_after_long_gap;
+      if (after_long_gap && a.turn_unknown) ++unknown_after_long_gap;
+    }
+  };
+  feed_at(100.0, 500, false);  // 50°, valid
+  ASSERT_TRUE(harness.angles[0].back().valid);
+  // Short gap: 120 ms silent (reach 240° < 270°) while the shaft turns 60° at 500 °/s.
+  theta += 60.0;
+  gen.t_ns += 120'000'000;
+  feed_at(100.0, 300, false);
+  EXPECT_TRUE(harness.angles[0].back().valid) << "a gap that cannot hide a turn is recovered";
+  EXPECT_FALSE(harness.angles[0].back().turn_unknown);
+  feed_at(1500.0, 100, false);  // speeding up: 150°
+  // Long gap: 200 ms silent at 1500 °/s, 300° of motion.
+  theta += 300.0;
+  gen.t_ns += 200'000'000;
+  feed_at(1500.0, 50, true);
+  feed_at(0.0, 500, true);
+  EXPECT_EQ(valid_wrong, 0u) << "no valid angle off by a turn";
+  EXPECT_EQ(valid_after_long_gap, 0u);
+  EXPECT_GT(unknown_after_long_gap, 0u) << "TURN_UNKNOWN says why";
+}
+
 }  // namespace
 }  // namespace anglegw::gateway

@@ -120,10 +120,22 @@ TEST(TurnTracker, RestoreBeyondNinetyDegreesIsUnknownUntilRebase) {
 TEST(TurnTracker, GapRechecksContinuity) {
   TurnTracker tracker;
   tracker.update(10.0);
-  tracker.mark_gap();
+  tracker.mark_gap(200.0);
   EXPECT_FALSE(tracker.update(60.0).turn_unknown);
-  tracker.mark_gap();
+  tracker.mark_gap(200.0);
   EXPECT_TRUE(tracker.update(160.0).turn_unknown);
+}
+
+// 270° of possible motion or more: a −60° step may be +300°; no window can tell.
+TEST(TurnTracker, AGapThatCanHideATurnIsUnknownWhateverTheStep) {
+  TurnTracker tracker;
+  tracker.update(10.0);
+  tracker.mark_gap(269.0);
+  EXPECT_FALSE(tracker.update(20.0).turn_unknown);
+  tracker.mark_gap(270.0);
+  EXPECT_TRUE(tracker.update(21.0).turn_unknown) << "even a 1° step";
+  tracker.rebase(21.0);
+  EXPECT_FALSE(tracker.update(22.0).turn_unknown);
 }
 
 TEST(TurnTracker, ResetPolicyRebasesAndFlagsOnce) {

@@ -46,9 +46,9 @@ class SenderClock {
     const std::int64_t steps = 1 + e2e.lost;
     const std::int64_t now_interval_ns = now_ns - last_now_ns_;
     std::int64_t rx_interval_ns = rx_ns - last_rx_ns_;
-    if (!first && (rx_interval_ns - now_interval_ns > kClockStepNs || now_interval_ns - rx_interval_ns > kClockStepNs)) {
-      rx_interval_ns = now_interval_ns;  // the wall clock stepped: the loop's interval
-    }
+    const bool clock_stepped = !first && (rx_interval_ns - now_interval_ns > kClockStepNs ||
+                                          now_interval_ns - rx_interval_ns > kClockStepNs);
+    if (clock_stepped) rx_interval_ns = now_interval_ns;  // the wall clock stepped: the loop's interval
     if (first) {
       sender_time_ns_ = rx_ns;
     } else if (continuous) {
@@ -57,8 +57,10 @@ class SenderClock {
       sender_time_ns_ += rx_interval_ns > input_period_ns_ ? rx_interval_ns : input_period_ns_;
     }
     if (!first && !period_measured_ && rx_interval_ns > startup_interval_ns_) startup_interval_ns_ = rx_interval_ns;
-    if (first || rx_interval_ns < 0 || rx_interval_ns > kMeasureWindowNs) {
-      period_anchor_ns_ = rx_ns;  // a pause longer than the window restarts the measurement
+    if (first || clock_stepped || rx_interval_ns < 0 || rx_interval_ns > kMeasureWindowNs) {
+      // A pause longer than the window restarts the measurement; so does a step of the receive
+      // clock, which would otherwise be measured as an hour-long cycle.
+      period_anchor_ns_ = rx_ns;
       period_anchor_frames_ = 0;
     } else {
       period_anchor_frames_ += continuous ? steps : 1;

@@ -3,9 +3,11 @@
 // - first start (a store no gateway has run on): turn 0, the first angle taken in (−180°, 180°];
 // - restart after an unclean stop, or after a clean one without restore_turn_after_clean_stop:
 //   mark_unknown(), the turn is unknown until set_zero() (or the reset policy) settles it;
-// - restart after a clean stop with restore_turn_after_clean_stop, or an input gap longer than
-//   180° / max rate: the stored (or last) turn is used only when the new angle lies within ±90° of
-//   the stored angle; otherwise the turn is unknown as above. A wrong turn is never valid.
+// - restart after a clean stop with restore_turn_after_clean_stop, or an input gap in which the
+//   shaft may have turned 180° to 270° (gap × max rate): the stored (or last) turn is used only when
+//   the new angle lies within ±90° of the stored angle; otherwise the turn is unknown as above;
+// - an input gap in which the shaft may have turned 270° or more: unknown (a step s could be
+//   s ± 360°: no window tells them apart). A wrong turn is never valid.
 
 #include <cmath>
 #include <cstdint>
@@ -28,8 +30,10 @@ class TurnTracker {
   void set_policy(config::TurnUnknownPolicy policy) { policy_ = policy; }
   // A restored state from the store: the next update() checks the ±90° rule against it.
   void restore(const TurnState& state);
-  // After an input gap too long to trust continuity: the next update() re-checks the ±90° rule.
-  void mark_gap();
+  // After an input gap too long to trust continuity, in which the shaft may have turned up to
+  // `reach_deg`: the next update() re-checks the ±90° rule, or, from 270° on, the turn is unknown.
+  void mark_gap(double reach_deg);
+  static constexpr double kMaxReachForRecheckDeg = 270.0;
   // Nothing says what turn the shaft is on (a restart after an unclean stop): unknown from the
   // next update() on, until rebase() or the reset policy.
   void mark_unknown();
