@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "anglegw/gateway/sender_clock.hpp"
+
 #include <cstdio>
 #include <vector>
 
@@ -172,6 +174,24 @@ TEST(OutputQueue, KeepsOrderAndDropsTheOldestWhenFull) {
   for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(queue.waiting()[i].id, 5u + i);
   queue.remove(4);
   EXPECT_TRUE(queue.empty());
+}
+
+// A one-hour step of the receive clock inside the measurement window: the measured cycle stays the
+// sender's 1 ms. Before: the step was measured as part of the cycle (3.6 s "per frame"), which made
+// every later frame look like a multi-second silence to the plausibility and turn checks.
+TEST(SenderClockStep, AReceiveClockStepIsNotMeasuredAsTheCycle) {
+  SenderClock clock(1'000'000);
+  protocol::E2eResult ok;
+  ok.status = protocol::E2eStatus::kOk;
+  std::int64_t rx = kWall, now = kMono;
+  for (int i = 0; i < 500; ++i, rx += 1'000'000, now += 1'000'000) clock.advance(ok, true, rx, now);
+  rx += kHourNs;
+  for (int i = 0; i < 1500; ++i, rx += 1'000'000, now += 1'000'000) {
+    const std::int64_t before = clock.sender_time_ns();
+    clock.advance(ok, true, rx, now);
+    ASSERT_NEAR(static_cast<double>(clock.period_ns()), 1e6, 1e3) << "frame " << i << " after the step";
+    ASSERT_EQ(clock.sender_time_ns() - before, clock.period_ns()) << "frame " << i << " after the step";
+  }
 }
 
 }  // namespace
