@@ -1,6 +1,9 @@
 // Versioned JSON calibration store with atomic writes and a last-good backup.
 #include <anglegw/calib/store.hpp>
 
+#include <anglegw/calib/online.hpp>
+#include <anglegw/common/unit_id.hpp>
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -11,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -53,40 +57,74 @@ json params_json(const SensorParams& p) {
 // Throws std::runtime_error (caught in parse_calibration) with a description of what is wrong.
 [[noreturn]] void bad(const std::string& what) { throw std::runtime_error(what); }
 
-double number(const json& j, const char* key, double lo, double hi) {
-  if (!j.contains(key) || !j.at(key).is_number()) bad(std::string("missing or non-numeric \"") + key + "\"");
+std::string fmt_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+// `at` is the key's path in the document ("online.", "eol[0].params."): a refusal names it.
+double number(const json& j, const std::string& at, const char* key, double lo, double hi) {
+  if (!j.contains(key) || !j.at(key).is_number()) bad("missing or non-numeric \"" + at + key + "\"");
   const double v = j.at(key).get<double>();
   if (!std::isfinite(v) || v < lo || v > hi)
-    bad(std::string("\"") + key + "\" = " + std::to_string(v) + " is out of range");
+    bad("\"" + at + key + "\" = " + fmt_number(v) + " is out of range [" + fmt_number(lo) + ", " + fmt_number(hi) + "]");
   return v;
 }
 
-std::string text(const json& j, const char* key) {
-  if (!j.contains(key) || !j.at(key).is_string()) bad(std::string("missing or non-string \"") + key + "\"");
+std::string text(const json& j, const std::string& at, const char* key) {
+  if (!j.contains(key) || !j.at(key).is_string()) bad("missing or non-string \"" + at + key + "\"");
   return j.at(key).get<std::string>();
 }
 
-SensorParams params_from(const json& j) {
+// An EOL set within the model's envelope, as the from-scratch estimators judge a sensor (offsets
+// within 55 % of A = √(Ax·Ay), Ax/Ay within 1/2.2…2.2, |Δφ| ≤ 48°): a set beyond it is no sensor
+// the application note's model describes.
+void check_envelope(const SensorParams& p, const std::string& at) {
+  const OnlineEnvelope envelope;
+  const double a = std::sqrt(p.amplitude_x * p.amplitude_y);
+  const double max_offset = envelope.max_offset * a;
+  if (std::fabs(p.offset_x) > max_offset)
+    bad("\"" + at + "offset_x\" = " + fmt_number(p.offset_x) + " is beyond 55 % of the amplitude (" + fmt_number(max_offset) + ")");
+  if (std::fabs(p.offset_y) > max_offset)
+    bad("\"" + at + "offset_y\" = " + fmt_number(p.offset_y) + " is beyond 55 % of the amplitude (" + fmt_number(max_offset) + ")");
+  const double ratio = p.amplitude_x / p.amplitude_y;
+  if (ratio > envelope.max_amplitude_ratio || ratio * envelope.max_amplitude_ratio < 1.0)
+    bad("\"" + at + "amplitude_x\" / \"" + at + "amplitude_y\" = " + fmt_number(ratio) + " is beyond 1/2.2…2.2");
+  if (std::fabs(wrap_deg(p.phase_shift_deg())) > envelope.max_phase_shift_deg)
+    bad("\"" + at + "phase_y_deg\" − \"" + at + "phase_x_deg\" = " + fmt_number(p.phase_shift_deg()) + "° is beyond ±48°");
+}
+
+// A harmonic coefficient beyond a quarter of its channel's amplitude is no Hall sensor's (they are
+// a few per cent) and beyond what the angle-domain correction can invert.
+constexpr double kMaxHarmonicFraction = 0.25;
+
+SensorParams params_from(const json& j, const std::string& at) {
   SensorParams p;
-  p.offset_x = number(j, "offset_x", -1e15, 1e15);
-  p.offset_y = number(j, "offset_y", -1e15, 1e15);
-  p.amplitude_x = number(j, "amplitude_x", 0.0, 1e15);
-  p.amplitude_y = number(j, "amplitude_y", 0.0, 1e15);
-  p.phase_x_deg = number(j, "phase_x_deg", -360.0, 360.0);
-  p.phase_y_deg = number(j, "phase_y_deg", -360.0, 360.0);
+  p.offset_x = number(j, at, "offset_x", -1e15, 1e15);
+  p.offset_y = number(j, at, "offset_y", -1e15, 1e15);
+  p.amplitude_x = number(j, at, "amplitude_x", 0.0, 1e15);
+  p.amplitude_y = number(j, at, "amplitude_y", 0.0, 1e15);
+  p.phase_x_deg = number(j, at, "phase_x_deg", -360.0, 360.0);
+  p.phase_y_deg = number(j, at, "phase_y_deg", -360.0, 360.0);
   if (j.contains("harmonics")) {
-    if (!j.at("harmonics").is_array()) bad("\"harmonics\" is not an array");
+    if (!j.at("harmonics").is_array()) bad("\"" + at + "harmonics\" is not an array");
+    std::size_t index = 0;
     for (const json& h : j.at("harmonics")) {
-      const double order = number(h, "order", 2, kMaxHarmonicOrder);
-      if (order != std::floor(order)) bad("harmonic order is not an integer");
+      const std::string h_at = at + "harmonics[" + std::to_string(index++) + "].";
+      const double order = number(h, h_at, "order", 2, kMaxHarmonicOrder);
+      if (order != std::floor(order)) bad("\"" + h_at + "order\" is not an integer");
       HarmonicTerm& t = p.harmonics[static_cast<std::size_t>(order)];
-      t.x_cos = number(h, "x_cos", -1e15, 1e15);
-      t.x_sin = number(h, "x_sin", -1e15, 1e15);
-      t.y_cos = number(h, "y_cos", -1e15, 1e15);
-      t.y_sin = number(h, "y_sin", -1e15, 1e15);
+      const double max_x = kMaxHarmonicFraction * p.amplitude_x, max_y = kMaxHarmonicFraction * p.amplitude_y;
+      t.x_cos = number(h, h_at, "x_cos", -max_x, max_x);
+      t.x_sin = number(h, h_at, "x_sin", -max_x, max_x);
+      t.y_cos = number(h, h_at, "y_cos", -max_y, max_y);
+      t.y_sin = number(h, h_at, "y_sin", -max_y, max_y);
     }
   }
-  if (validate(p) != CalibStatus::kOk) bad("parameters are not a valid sensor (amplitude 0 or |Δφ| >= 90°)");
+  if (validate(p) != CalibStatus::kOk)
+    bad("\"" + at + "\": parameters are not a valid sensor (amplitude 0 or |Δφ| >= 90°)");
+  check_envelope(p, at);
   return p;
 }
 
@@ -170,6 +208,8 @@ std::string serialize_calibration(const SensorCalibration& c) {
   doc["schema"] = std::string(kStoreSchemaName);
   doc["version"] = kStoreSchemaVersion;
   doc["sensor_id"] = c.sensor_id;
+  if (c.sensor_number > 0) doc["sensor_number"] = c.sensor_number;
+  doc["unit_id"] = c.unit_id.empty() ? json(nullptr) : json(c.unit_id);
   doc["zero_offset_deg"] = c.zero_offset_deg;
   doc["turn_count"] = c.turn_count;
   doc["angle_deg"] = c.angle_deg;
@@ -202,65 +242,146 @@ std::string serialize_calibration(const SensorCalibration& c) {
   return doc.dump(2) + "\n";
 }
 
+namespace {
+
+// Version 1 named its sensor only in sensor_id: "N" (the gateway) or "sensorN" (calibrate).
+int sensor_number_of_v1(const std::string& sensor_id) {
+  std::string_view digits = sensor_id;
+  if (digits.starts_with("sensor")) digits.remove_prefix(6);
+  if (digits.empty() || digits.size() > 3) return 0;
+  int n = 0;
+  for (const char c : digits) {
+    if (c < '0' || c > '9') return 0;
+    n = 10 * n + (c - '0');
+  }
+  return n;
+}
+
+void read_identity(const json& doc, int version, SensorCalibration& c) {
+  if (version == 1) {
+    c.sensor_number = sensor_number_of_v1(c.sensor_id);
+    return;
+  }
+  if (doc.contains("sensor_number")) {
+    if (!doc.at("sensor_number").is_number_integer()) bad("\"sensor_number\" is not an integer");
+    const auto n = doc.at("sensor_number").get<std::int64_t>();
+    if (n < 1 || n > 255) bad("\"sensor_number\" = " + std::to_string(n) + " is out of range [1, 255]");
+    c.sensor_number = static_cast<int>(n);
+  }
+  if (doc.contains("unit_id") && !doc.at("unit_id").is_null()) {
+    if (!doc.at("unit_id").is_string()) bad("\"unit_id\" is not a string");
+    c.unit_id = doc.at("unit_id").get<std::string>();
+    if (!is_valid_unit_id(c.unit_id)) bad("\"unit_id\" must be 1 to 32 of A-Z a-z 0-9 . _ -");
+  }
+}
+
+void read_turn(const json& doc, int version, SensorCalibration& c) {
+  // Multi-turn values: a steering wheel turns a few times, a rotary table many; ±1e7° is absurd.
+  c.zero_offset_deg = number(doc, "", "zero_offset_deg", -1e7, 1e7);
+  if (!doc.contains("turn_count") || !doc.at("turn_count").is_number_integer()) bad("missing \"turn_count\"");
+  c.turn_count = doc.at("turn_count").get<std::int64_t>();
+  c.angle_deg = number(doc, "", "angle_deg", -1e7, 1e7);
+  c.has_turn_state = doc.contains("has_turn_state") && doc.at("has_turn_state").is_boolean() &&
+                     doc.at("has_turn_state").get<bool>();
+  // Absent in stores of earlier versions: they cannot say the gateway stopped cleanly.
+  c.clean_stop = doc.contains("clean_stop") && doc.at("clean_stop").is_boolean() && doc.at("clean_stop").get<bool>();
+  // The turn is the one whose (−180°, 180°] window holds the angle.
+  const double window = c.angle_deg - 360.0 * static_cast<double>(c.turn_count);
+  if (c.has_turn_state && !(window > -180.0 - 1e-6 && window <= 180.0 + 1e-6))
+    bad("\"turn_count\" = " + std::to_string(c.turn_count) + " is not the turn of \"angle_deg\" = " + fmt_number(c.angle_deg));
+  if (version == 1) {
+    // Which turn a version-1 store's gateway left is unknown (no start or clean-stop record).
+    c.has_turn_state = true;
+    c.clean_stop = false;
+  }
+}
+
+void read_eol(const json& doc, SensorCalibration& c) {
+  if (!doc.contains("eol") || !doc.at("eol").is_array()) bad("missing \"eol\" array");
+  if (doc.at("eol").size() > kMaxTemperaturePoints) bad("more than 16 EOL sets");
+  std::size_t index = 0;
+  for (const json& e : doc.at("eol")) {
+    const std::string at = "eol[" + std::to_string(index++) + "].";
+    EolRecord r;
+    r.method = text(e, at, "method");
+    r.temperature_c = number(e, at, "temperature_c", -60.0, 200.0);
+    r.date = text(e, at, "date");
+    r.sample_count = static_cast<std::uint64_t>(number(e, at, "sample_count", 0.0, 1e15));
+    r.residual_rms_deg = number(e, at, "residual_rms_deg", 0.0, 360.0);
+    r.residual_peak_deg = number(e, at, "residual_peak_deg", 0.0, 360.0);
+    if (!e.contains("params")) bad("\"" + at + "params\" missing");
+    r.params = params_from(e.at("params"), at + "params.");
+    for (const EolRecord& other : c.eol)
+      if (other.temperature_c == r.temperature_c) bad("two EOL sets at the same temperature");
+    c.eol.push_back(std::move(r));
+  }
+}
+
+// The online corrections within the bounds the online estimators accept them in (OnlineBounds'
+// deviations from EOL), of the largest EOL amplitude: an estimator never leaves them. Without an
+// EOL set the gateway does not use a stored online state (it adapts from scratch): finite is all.
+void read_online(const json& doc, SensorCalibration& c) {
+  if (!doc.contains("online") || !doc.at("online").is_object()) bad("missing \"online\"");
+  const json& o = doc.at("online");
+  const std::string at = "online.";
+  if (!o.contains("valid") || !o.at("valid").is_boolean()) bad("online state without \"valid\"");
+  c.online.valid = o.at("valid").get<bool>();
+  c.online.temperature_c = number(o, at, "temperature_c", -60.0, 200.0);
+  const OnlineBounds bounds;
+  double ax = 1e15, ay = 1e15, a = 1e15, phase = 90.0;
+  if (!c.eol.empty() && c.online.valid) {
+    ax = ay = a = 0.0;
+    for (const EolRecord& r : c.eol) {
+      ax = std::max(ax, r.params.amplitude_x);
+      ay = std::max(ay, r.params.amplitude_y);
+      a = std::max(a, std::sqrt(r.params.amplitude_x * r.params.amplitude_y));
+    }
+    constexpr double kRoundingMargin = 1.0 + 1e-9;
+    ax *= bounds.max_amplitude_dev * kRoundingMargin;
+    ay *= bounds.max_amplitude_dev * kRoundingMargin;
+    a *= bounds.max_offset_dev * kRoundingMargin;
+    phase = bounds.max_phase_dev_deg * kRoundingMargin;
+  }
+  c.online.d_offset_x = number(o, at, "d_offset_x", -a, a);
+  c.online.d_offset_y = number(o, at, "d_offset_y", -a, a);
+  c.online.d_amplitude_x = number(o, at, "d_amplitude_x", -ax, ax);
+  c.online.d_amplitude_y = number(o, at, "d_amplitude_y", -ay, ay);
+  c.online.d_phase_shift_deg = number(o, at, "d_phase_shift_deg", -phase, phase);
+  c.online.quality = number(o, at, "quality", 0.0, 1.0);
+  c.online.updates = static_cast<std::uint64_t>(number(o, at, "updates", 0.0, 1.8e19));
+}
+
+}  // namespace
+
 Result<SensorCalibration, CalibError> parse_calibration(std::string_view input) {
   try {
     json doc = json::parse(input.begin(), input.end());
     if (!doc.is_object()) bad("not a JSON object");
-    if (text(doc, "schema") != kStoreSchemaName) bad("schema is not \"" + std::string(kStoreSchemaName) + "\"");
+    if (text(doc, "", "schema") != kStoreSchemaName) bad("schema is not \"" + std::string(kStoreSchemaName) + "\"");
     if (!doc.contains("version") || !doc.at("version").is_number_integer()) bad("missing \"version\"");
-    const int version = doc.at("version").get<int>();
-    if (version != kStoreSchemaVersion) bad("unsupported version " + std::to_string(version));
-    const std::string sum = text(doc, "checksum");
+    const auto version = doc.at("version").get<std::int64_t>();
+    if (version < kOldestStoreSchemaVersion || version > kStoreSchemaVersion)
+      bad("\"version\" = " + std::to_string(version) + " is not supported (" + std::to_string(kOldestStoreSchemaVersion) +
+          " to " + std::to_string(kStoreSchemaVersion) + ")");
+    const std::string sum = text(doc, "", "checksum");
     doc.erase("checksum");
     const std::string expect = checksum_of(doc);
     if (sum != expect) bad("checksum mismatch (" + sum + ", content gives " + expect + ")");
 
     SensorCalibration c;
-    c.sensor_id = text(doc, "sensor_id");
-    // Multi-turn values: a steering wheel turns a few times, a rotary table many; ±1e7° is absurd.
-    c.zero_offset_deg = number(doc, "zero_offset_deg", -1e7, 1e7);
-    if (!doc.contains("turn_count") || !doc.at("turn_count").is_number_integer()) bad("missing \"turn_count\"");
-    c.turn_count = doc.at("turn_count").get<std::int64_t>();
-    c.angle_deg = number(doc, "angle_deg", -1e7, 1e7);
-    c.has_turn_state = doc.contains("has_turn_state") && doc.at("has_turn_state").is_boolean() &&
-                       doc.at("has_turn_state").get<bool>();
-    // Absent in stores of earlier versions: they cannot say the gateway stopped cleanly.
-    c.clean_stop = doc.contains("clean_stop") && doc.at("clean_stop").is_boolean() && doc.at("clean_stop").get<bool>();
+    c.format_version = static_cast<int>(version);
+    c.sensor_id = text(doc, "", "sensor_id");
+    read_identity(doc, c.format_version, c);
+    read_turn(doc, c.format_version, c);
     if (!doc.contains("radius_band")) bad("missing \"radius_band\"");
-    c.radius_band.min = number(doc.at("radius_band"), "min", 0.0, 100.0);
-    c.radius_band.max = number(doc.at("radius_band"), "max", 0.0, 100.0);
-    if (!(c.radius_band.min < c.radius_band.max)) bad("radius band min >= max");
+    c.radius_band.min = number(doc.at("radius_band"), "radius_band.", "min", 0.0, 100.0);
+    c.radius_band.max = number(doc.at("radius_band"), "radius_band.", "max", 0.0, 100.0);
+    if (!(c.radius_band.min < c.radius_band.max)) bad("\"radius_band.min\" >= \"radius_band.max\"");
     if (!doc.contains("harmonic_correction") || !doc.at("harmonic_correction").is_boolean())
       bad("missing \"harmonic_correction\"");
     c.harmonic_correction = doc.at("harmonic_correction").get<bool>();
-    if (!doc.contains("eol") || !doc.at("eol").is_array()) bad("missing \"eol\" array");
-    if (doc.at("eol").size() > kMaxTemperaturePoints) bad("more than 16 EOL sets");
-    for (const json& e : doc.at("eol")) {
-      EolRecord r;
-      r.method = text(e, "method");
-      r.temperature_c = number(e, "temperature_c", -60.0, 200.0);
-      r.date = text(e, "date");
-      r.sample_count = static_cast<std::uint64_t>(number(e, "sample_count", 0.0, 1e15));
-      r.residual_rms_deg = number(e, "residual_rms_deg", 0.0, 360.0);
-      r.residual_peak_deg = number(e, "residual_peak_deg", 0.0, 360.0);
-      if (!e.contains("params")) bad("EOL set without \"params\"");
-      r.params = params_from(e.at("params"));
-      for (const EolRecord& other : c.eol)
-        if (other.temperature_c == r.temperature_c) bad("two EOL sets at the same temperature");
-      c.eol.push_back(std::move(r));
-    }
-    if (!doc.contains("online") || !doc.at("online").is_object()) bad("missing \"online\"");
-    const json& o = doc.at("online");
-    if (!o.contains("valid") || !o.at("valid").is_boolean()) bad("online state without \"valid\"");
-    c.online.valid = o.at("valid").get<bool>();
-    c.online.temperature_c = number(o, "temperature_c", -60.0, 200.0);
-    c.online.d_offset_x = number(o, "d_offset_x", -1e15, 1e15);
-    c.online.d_offset_y = number(o, "d_offset_y", -1e15, 1e15);
-    c.online.d_amplitude_x = number(o, "d_amplitude_x", -1e15, 1e15);
-    c.online.d_amplitude_y = number(o, "d_amplitude_y", -1e15, 1e15);
-    c.online.d_phase_shift_deg = number(o, "d_phase_shift_deg", -90.0, 90.0);
-    c.online.quality = number(o, "quality", 0.0, 1.0);
-    c.online.updates = static_cast<std::uint64_t>(number(o, "updates", 0.0, 1.8e19));
+    read_eol(doc, c);
+    read_online(doc, c);
     return c;
   } catch (const json::exception& e) {
     return unexpected(fail(CalibStatus::kCorrupt, std::string("invalid JSON: ") + e.what()));
@@ -291,6 +412,9 @@ std::filesystem::path temporary_prefix(const std::filesystem::path& path) {
 Result<void, CalibError> save_calibration(const std::filesystem::path& path, const SensorCalibration& calibration,
                                           const StoreHooks& hooks) {
   const std::string data = serialize_calibration(calibration);
+  // A store the next load would refuse is never written (it would replace a good one).
+  if (auto check = parse_calibration(data); !check)
+    return unexpected(fail(CalibStatus::kCorrupt, path.string() + ": not written, it would not load: " + check.error().message));
   const std::filesystem::path bak = backup_path(path);
   std::filesystem::path dir = path.parent_path();
 
@@ -400,6 +524,38 @@ Result<LoadedCalibration, CalibError> load_calibration(const std::filesystem::pa
   out.warnings.push_back("calibration " + path.string() + " rejected (" + main_reason + "); using last good copy " +
                          bak.string());
   return out;
+}
+
+Result<std::vector<std::string>, CalibError> check_owner(const LoadedCalibration& loaded, const StoreOwner& owner) {
+  const SensorCalibration& c = loaded.calibration;
+  const std::string file = loaded.source.string();
+  std::vector<std::string> warnings;
+  if (c.sensor_number != 0 && c.sensor_number != owner.sensor_number) {
+    return unexpected(fail(CalibStatus::kCorrupt, file + ": \"sensor_number\" = " + std::to_string(c.sensor_number) +
+                                                      ": the store of sensor " + std::to_string(c.sensor_number) +
+                                                      ", not of sensor " + std::to_string(owner.sensor_number)));
+  }
+  if (c.unit_id.empty()) {
+    if (!owner.unit_id.empty()) {
+      return unexpected(fail(CalibStatus::kCorrupt,
+                             file + ": \"unit_id\": the store records no sensor unit, and unit_id = \"" + owner.unit_id +
+                                 "\" is configured: calibrate this unit into it (anglegw calibrate --unit-id " +
+                                 owner.unit_id + ")"));
+    }
+    warnings.push_back(file + ": the store records no sensor unit (unit_id): a store of another unit would go unnoticed; "
+                              "set [[sensor]] unit_id and calibrate with --unit-id");
+  } else if (!owner.unit_id.empty() && c.unit_id != owner.unit_id) {
+    const std::string what = file + ": \"unit_id\" = \"" + c.unit_id + "\": the store of another sensor unit (unit_id = \"" +
+                             owner.unit_id + "\" is configured)";
+    if (!owner.accept_foreign)
+      return unexpected(fail(CalibStatus::kCorrupt, what + "; run --accept-foreign-store uses it anyway"));
+    warnings.push_back(what + "; used as --accept-foreign-store asks");
+  }
+  if (c.format_version < kStoreSchemaVersion)
+    warnings.push_back(file + ": a store of format version " + std::to_string(c.format_version) +
+                       ": the turn is unknown until SET_ZERO; the next save writes version " +
+                       std::to_string(kStoreSchemaVersion));
+  return warnings;
 }
 
 }  // namespace anglegw::calib

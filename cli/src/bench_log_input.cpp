@@ -32,6 +32,8 @@ SensorRoles resolve_sensor_roles(const BindingFlags& flags, int sensor) {
   out.roles = out.binding.roles(sensor);
   if (out.roles == nullptr)
     throw CliError(Error::usage(flags.config + ": no enabled [[sensor]] with number = " + std::to_string(sensor)));
+  for (const auto& configured : gateway_config.sensors)
+    if (configured.number == sensor) out.unit_id = configured.unit_id;
   return out;
 }
 

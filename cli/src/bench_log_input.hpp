@@ -28,6 +28,7 @@ void add_binding_options(CLI::App& command, BindingFlags& flags);
 struct SensorRoles {
   config::Binding binding;  // keeps the DBCs alive: the roles point into them
   const protocol::ResolvedRoles* roles = nullptr;
+  std::string unit_id;      // the config's [[sensor]] unit_id (empty: none)
 };
 [[nodiscard]] SensorRoles resolve_sensor_roles(const BindingFlags& flags, int sensor);
 

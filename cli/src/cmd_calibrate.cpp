@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "anglegw/common/unit_id.hpp"
 #include "anglegw/calib/store.hpp"
 #include "anglegw/calib/store_lock.hpp"
 #include "anglegw/eol/calibrate.hpp"
@@ -23,7 +24,7 @@ namespace {
 
 struct CalibrateFlags {
   std::string method = "nllsq";
-  std::string log, iface, calib, temperature_bins, adc_range;
+  std::string log, iface, calib, temperature_bins, adc_range, unit_id;
   BindingFlags binding;
   PairingFlags pairing;
   LogFlags log_flags;
@@ -133,8 +134,12 @@ void calibrate_command(const CalibrateFlags& flags) {
   if (!result) throw CliError(result.error().with_context("calibrate"));
 
   if (!store_path.empty()) {
+    const std::string unit = flags.unit_id.empty() ? sensor.unit_id : flags.unit_id;
+    if (unit.empty())
+      std::fprintf(stderr, "anglegw: calibrate: %s: no --unit-id: the store records no sensor unit, so a store of "
+                           "another unit would go unnoticed by the gateway\n", store_path.c_str());
     auto merged = eol::merge_calibration(existing, result.value(), flags.sensor, eol::utc_now_iso8601(),
-                                             flags.merge_tolerance_c);
+                                             flags.merge_tolerance_c, {unit, flags.replace});
     if (!merged) throw CliError(merged.error().with_context(store_path.string()));
     auto saved = calib::save_calibration(store_path, merged.value());
     if (!saved) throw CliError(calib::to_error(saved.error()).with_context(store_path.string()));
@@ -192,6 +197,10 @@ void register_calibrate(CLI::App& app, Outcome& /*outcome: success or an excepti
   cmd->add_option("--merge-tolerance", flags->merge_tolerance_c,
                   "store: replace EOL sets within this many °C of a new one (default 5)")
       ->check(in_range(0, 1000));
+  cmd->add_option("--unit-id", flags->unit_id,
+                  "identity of the sensor unit calibrated (serial number; 1-32 of A-Z a-z 0-9 . _ -), recorded in "
+                  "the store; default: the config's [[sensor]] unit_id")
+      ->check([](const std::string& id) { return is_valid_unit_id(id) ? std::string() : "must be 1 to 32 of A-Z a-z 0-9 . _ -"; });
   cmd->add_flag("--replace", flags->replace, "store: drop every existing EOL set (turn, zero and online state kept)");
   cmd->callback([flags]() { calibrate_command(*flags); });
 }

@@ -28,6 +28,7 @@ struct RunFlags {
   double stats_s = 0.0;
   double duration_s = 0.0;
   bool no_persist = false;
+  bool accept_foreign_store = false;
 };
 
 // Embedded defaults, then the file, then the flags (two passes, so SIGHUP re-applies the flags).
@@ -43,6 +44,7 @@ Result<config::GatewayConfig, Error> resolve_config(const RunFlags& flags) {
   if (flags.iface_out) config.iface_out = *flags.iface_out;
   if (flags.calib) config.calib_path = *flags.calib;
   if (flags.log_level) config.log_level = *flags.log_level;
+  config.accept_foreign_store = flags.accept_foreign_store;
   if (flags.stats_s > 0) config.stats_interval_s = flags.stats_s;
   if (!flags.sensors.empty()) {
     std::vector<config::SensorConfig> selected;
@@ -151,6 +153,8 @@ void register_run(CLI::App& app, Outcome& /*outcome: success or an exception*/) 
   run->add_option("--duration", flags->duration_s, "live: stop after S seconds")
       ->check(in_range(0, gateway::kMaxLiveDurationS));
   run->add_flag("--no-persist", flags->no_persist, "never write the calibration store");
+  run->add_flag("--accept-foreign-store", flags->accept_foreign_store,
+                "use a store whose unit_id is another sensor unit's than [[sensor]] unit_id (with a warning)");
   run->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   run->callback([flags]() { run_command(*flags); });

@@ -1,5 +1,7 @@
 #include "anglegw/config/gateway_config.hpp"
 
+#include "anglegw/common/unit_id.hpp"
+
 #include <fmt/format.h>
 
 #include <cerrno>
@@ -55,6 +57,7 @@ const IntKey kIntKeys[] = {
 };
 constexpr std::string_view kRadiusOrder = "radius_min must be below radius_max";
 constexpr Range kAdcCounts = Range::closed(-1e9, 1e9);
+constexpr std::string_view kUnitIdRule = "must be 1 to 32 of A-Z a-z 0-9 . _ -";
 constexpr std::string_view kAdcPair = "adc_min and adc_max go together, adc_min below adc_max";
 
 bool adc_pair_ok(const SensorConfig& sensor) {
@@ -75,7 +78,7 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
                      "input_cycle_ms", "rate_window_ms", "max_rate_deg_s", "step_tolerance_deg", "stuck_frames",
                      "radius_min", "radius_max", "adc_min", "adc_max", "default_temperature_c", "online", "online_persist_interval_s",
                      "commands_enabled", "set_zero_max_rate_deg_s", "input_error_hold_ms", "counter_max_delta",
-                     "turn_unknown_policy", "restore_turn_after_clean_stop", "status_cycle_ms", "params_cycle_ms"});
+                     "turn_unknown_policy", "restore_turn_after_clean_stop", "unit_id", "status_cycle_ms", "params_cycle_ms"});
   for (const IntKey& key : kIntKeys) reader.read(table, key.name, sensor.*key.member, key.range);
   for (const DoubleKey& key : kDoubleKeys) reader.read(table, key.name, sensor.*key.member, key.range);
   reader.read(table, "enabled", sensor.enabled);
@@ -92,6 +95,8 @@ void read_sensor(TomlReader& reader, const toml::table& table, SensorConfig& sen
   read_optional(reader, table, "adc_min", sensor.adc_min);
   read_optional(reader, table, "adc_max", sensor.adc_max);
   if (!adc_pair_ok(sensor)) reader.fail(table, kAdcPair);
+  reader.read(table, "unit_id", sensor.unit_id);
+  if (table.contains("unit_id") && !is_valid_unit_id(sensor.unit_id)) reader.fail_key(*table.get("unit_id"), "unit_id", kUnitIdRule);
 }
 
 constexpr Range kStatsIntervalRange = Range::closed(0, kMaxStatsIntervalS);
@@ -183,6 +188,8 @@ Result<void, Error> validate(const SensorConfig& sensor) {
                                                     kAdcCounts.describe())));
   }
   if (!adc_pair_ok(sensor)) return unexpected(Error::bad_data(fmt::format("sensor {}: {}", sensor.number, kAdcPair)));
+  if (!sensor.unit_id.empty() && !is_valid_unit_id(sensor.unit_id))
+    return unexpected(Error::bad_data(fmt::format("sensor {}: 'unit_id' {}", sensor.number, kUnitIdRule)));
   return {};
 }
 

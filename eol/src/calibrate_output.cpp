@@ -141,10 +141,23 @@ std::string calibrate_table(const CalibrateResult& result) {
 Result<calib::SensorCalibration, Error> merge_calibration(const std::optional<calib::SensorCalibration>& existing,
                                                                 const CalibrateResult& result, int sensor,
                                                                 const std::string& date_iso,
-                                                                double merge_tolerance_c) {
+                                                                double merge_tolerance_c,
+                                                                const MergeIdentity& identity) {
   calib::SensorCalibration store;
   if (existing) store = *existing;
   else store.sensor_id = "sensor" + std::to_string(sensor);
+  store.sensor_number = sensor;
+  if (!identity.unit_id.empty()) {
+    if (existing && !existing->unit_id.empty() && existing->unit_id != identity.unit_id) {
+      if (!identity.replace)
+        return unexpected(Error::bad_data("\"unit_id\" = \"" + existing->unit_id + "\": the store holds another unit's sets (not \"" +
+                                          identity.unit_id + "\"); --replace starts it anew for this unit"));
+      store.online = calib::OnlineState{};  // the other unit's drift
+      store.has_turn_state = true;          // a new unit on the shaft: which turn it is on is unknown
+      store.clean_stop = false;
+    }
+    store.unit_id = identity.unit_id;
+  }
   for (const CalibrationSetResult& set : result.sets) {
     std::erase_if(store.eol, [&](const calib::EolRecord& r) {
       return std::fabs(r.temperature_c - set.temperature_c) <= merge_tolerance_c;

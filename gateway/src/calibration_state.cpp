@@ -27,6 +27,7 @@ Result<CalibrationState, Error> CalibrationState::create(const std::optional<cal
     state.has_eol_ = !stored->eol.empty();
   }
   state.stored_.sensor_id = std::to_string(config.number);
+  state.stored_.sensor_number = config.number;  // the unit_id stays the store's: the unit calibrated
   state.band_ = band_of(config);
   state.base_.radius_band = state.band_;
   if (!state.has_eol_) return state;

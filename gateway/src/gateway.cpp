@@ -23,11 +23,15 @@ namespace {
 // gateway that overwrote it would lose the calibration).
 Result<std::optional<calib::SensorCalibration>, Error> load_store(const std::filesystem::path& store,
                                                                         const config::SensorConfig& sensor,
+                                                                        bool accept_foreign,
                                                                         const Gateway::LogFunction& log) {
   auto loaded = calib::load_calibration(store);
   if (loaded) {
     for (const auto& warning : loaded->warnings) log(warning, true);
     if (loaded->from_backup) log(store.string() + ": using the last good copy " + loaded->source.string(), true);
+    auto owned = calib::check_owner(*loaded, {sensor.number, sensor.unit_id, accept_foreign});
+    if (!owned) return unexpected(calib::to_error(owned.error()));
+    for (const auto& warning : owned.value()) log(warning, true);
     return std::optional<calib::SensorCalibration>(loaded->calibration);
   }
   if (loaded.error().status != calib::CalibStatus::kNotFound) return unexpected(calib::to_error(loaded.error()));
@@ -73,7 +77,7 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
       if (!lock) return unexpected(calib::to_error(lock.error()).with_context("sensor " + std::to_string(sensor.number)));
       build.locks.push_back(std::move(lock.value()));
     }
-    auto stored = load_store(store, sensor, log);
+    auto stored = load_store(store, sensor, config.accept_foreign_store, log);
     if (!stored) return unexpected(stored.error());
     auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
     if (!pipeline) return unexpected(pipeline.error().with_context("sensor " + std::to_string(sensor.number)));

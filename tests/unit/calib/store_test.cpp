@@ -126,10 +126,10 @@ TEST(calib_store, LoadValidatesSchemaRangesAndChecksum) {
   bad = sample_calibration();
   bad.eol[0].temperature_c = 500.0;
   EXPECT_FALSE(parse_calibration(serialize_calibration(bad)));
-  // Another version.
-  std::string v2 = good;
-  v2.replace(v2.find("\"version\": 1"), 12, "\"version\": 2");
-  auto rv = parse_calibration(v2);
+  // A version this build does not know.
+  std::string v3 = good;
+  v3.replace(v3.find("\"version\": 2"), 12, "\"version\": 3");
+  auto rv = parse_calibration(v3);
   ASSERT_FALSE(rv);
   EXPECT_NE(rv.error().message.find("version"), std::string::npos);
 }

@@ -282,6 +282,7 @@ TEST(CalibrateCli, JsonHasEveryFieldAndTheStoreIsWritten) {
   // A store with the gateway's state already in it: calibrate must keep it.
   calib::SensorCalibration existing;
   existing.turn_count = -2;
+  existing.angle_deg = -700.0;  // turn −2's window
   existing.has_turn_state = true;
   existing.zero_offset_deg = 3.25;
   calib::EolRecord r;
@@ -332,6 +333,42 @@ TEST(CalibrateCli, JsonHasEveryFieldAndTheStoreIsWritten) {
   EXPECT_EQ(run_cli("calibrate --method nllsq 2>/dev/null"), 2);
   EXPECT_EQ(run_cli("calibrate --method nllsq --log " + log.string() + " --iface vcan0 --duration 1 2>/dev/null"), 2);
   EXPECT_EQ(run_cli("calibrate --method nllsq --log " + (dir.path() / "missing.log").string() + " 2>/dev/null"), 3);
+}
+
+// The unit identity end to end: calibrate --unit-id records it; a gateway configured for another
+// unit refuses the store (exit 1, naming file and key) unless --accept-foreign-store; calibrating
+// another unit into the store is refused unless --replace.
+TEST(CalibrateCli, TheUnitIdIsRecordedAndAForeignStoreRefused) {
+  TempDir dir;
+  const fs::path log = dir.path() / "stepping.log", store = dir.path() / "calib.json";
+  const std::string eol_config = (test::source_dir() / "sim/configs/simulate-eol-stepping.toml").string();
+  ASSERT_EQ(run_cli("simulate --config " + eol_config + " --output " + log.string()), 0);
+  ASSERT_EQ(run_cli("calibrate --log " + log.string() + " --calib " + store.string() + " --unit-id SN-A17 > /dev/null"), 0);
+  auto loaded = calib::load_calibration(store);
+  ASSERT_TRUE(loaded);
+  EXPECT_EQ(loaded->calibration.unit_id, "SN-A17");
+  EXPECT_EQ(loaded->calibration.sensor_number, 1);
+  EXPECT_EQ(run_cli("calibrate --log " + log.string() + " --calib " + store.string() + " --unit-id 'bad id' 2>/dev/null"), 2);
+
+  const fs::path gateway = dir.path() / "gateway.toml";
+  test::write_text(gateway, "[gateway]\ncalib = \"" + store.string() + "\"\n[[sensor]]\nunit_id = \"SN-B02\"\n");
+  const std::string replay = "run --config " + gateway.string() + " --replay " + log.string() + " --output /dev/null";
+  std::string err;
+  EXPECT_EQ(run_cli(replay + " 2>&1", &err), 1);
+  EXPECT_NE(err.find(store.string()), std::string::npos) << err;
+  EXPECT_NE(err.find("unit_id"), std::string::npos) << err;
+  EXPECT_EQ(run_cli(replay + " --accept-foreign-store > /dev/null 2>&1"), 0);
+
+  // Unit B02's sets into A17's store: refused, then --replace starts it anew for B02.
+  EXPECT_EQ(run_cli("calibrate --log " + log.string() + " --calib " + store.string() + " --config " + gateway.string() +
+                    " > /dev/null 2>&1"),
+            1);
+  ASSERT_EQ(calib::load_calibration(store)->calibration.unit_id, "SN-A17") << "the refused run wrote nothing";
+  ASSERT_EQ(run_cli("calibrate --log " + log.string() + " --calib " + store.string() + " --config " + gateway.string() +
+                    " --replace > /dev/null"),
+            0);
+  EXPECT_EQ(calib::load_calibration(store)->calibration.unit_id, "SN-B02") << "from the config's unit_id";
+  EXPECT_EQ(run_cli(replay + " > /dev/null 2>&1"), 0);
 }
 
 }  // namespace

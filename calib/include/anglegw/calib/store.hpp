@@ -16,7 +16,10 @@
 
 namespace anglegw::calib {
 
-inline constexpr int kStoreSchemaVersion = 1;
+// Version 2 records the sensor number and the unit identity; version 1 stores load with the turn
+// unknown and no identity.
+inline constexpr int kStoreSchemaVersion = 2;
+inline constexpr int kOldestStoreSchemaVersion = 1;
 inline constexpr std::string_view kStoreSchemaName = "anglegw-calibration";
 
 struct EolRecord {
@@ -31,6 +34,9 @@ struct EolRecord {
 
 struct SensorCalibration {
   std::string sensor_id;
+  int sensor_number = 0;         // the sensor the store is for (0: not recorded, a version-1 store)
+  std::string unit_id;           // the sensor unit calibrated (empty: none recorded)
+  int format_version = kStoreSchemaVersion;  // as read; written as kStoreSchemaVersion
   std::vector<EolRecord> eol;    // one per temperature
   OnlineState online;
   double zero_offset_deg = 0.0;
@@ -47,7 +53,10 @@ struct SensorCalibration {
   [[nodiscard]] CalibrationSet to_set() const;
 };
 
-// JSON text with the checksum field set; parse checks schema, version, ranges and checksum (kCorrupt).
+// JSON text with the checksum field set; parse checks schema, version, checksum and that every
+// parameter lies within what the estimators accept (kCorrupt, naming the key, e.g.
+// "online.d_offset_x"): EOL sets within the model's envelope, online corrections within the online
+// bounds of the EOL amplitude, a turn count that is the stored angle's.
 [[nodiscard]] std::string serialize_calibration(const SensorCalibration& calibration);
 Result<SensorCalibration, CalibError> parse_calibration(std::string_view text);
 
@@ -78,5 +87,15 @@ struct LoadedCalibration {
 
 // kNotFound when neither file exists, kCorrupt when neither is valid (message lists both reasons).
 Result<LoadedCalibration, CalibError> load_calibration(const std::filesystem::path& path);
+
+// Whom a store must belong to: the configured sensor number and unit identity.
+struct StoreOwner {
+  int sensor_number = 1;
+  std::string unit_id;          // empty: not configured
+  bool accept_foreign = false;  // `run --accept-foreign-store`: another unit's store, with a warning
+};
+// Whether `loaded` belongs to `owner`: kCorrupt naming the file and the key (sensor_number,
+// unit_id) when not; else the warnings to log (no identity recorded, a foreign store accepted).
+Result<std::vector<std::string>, CalibError> check_owner(const LoadedCalibration& loaded, const StoreOwner& owner);
 
 }  // namespace anglegw::calib

@@ -64,6 +64,9 @@ struct SensorConfig {
   // After a clean stop, take the stored turn when the angle is within ±90° of the one saved at
   // shutdown (assumes the shaft does not turn while the gateway is off). Never after an unclean stop.
   bool restore_turn_after_clean_stop = false;
+  // The sensor unit this sensor is (1 to 32 of A-Z a-z 0-9 . _ -); its store must record the same
+  // (calibrate --unit-id). Empty: not configured (a store without an identity loads, with a warning).
+  std::string unit_id;
   double status_cycle_ms = 0.0;       // GW_STATUS period; 0: its GenMsgCycleTime
   double params_cycle_ms = 0.0;       // CALIB_PARAMS period; 0: its GenMsgCycleTime
 };
@@ -78,6 +81,9 @@ inline constexpr double kMaxStatsIntervalS = 86'400.0;
 
 struct GatewayConfig {
   std::string dbc_path;  // empty: the embedded anglegw.dbc
+  // `run --accept-foreign-store` (command line only): a store of another sensor unit is used, with
+  // a warning, instead of refused.
+  bool accept_foreign_store = false;
   std::string iface_in = "vcan0";
   std::string iface_out = "vcan0";
   std::string calib_path = "anglegw-calib.json";

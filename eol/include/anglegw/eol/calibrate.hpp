@@ -105,12 +105,19 @@ struct CalibrateResult {
 // The human summary table (several lines, ends with a newline).
 [[nodiscard]] std::string calibrate_table(const CalibrateResult& result);
 
+// Which unit the new sets are of (`calibrate --unit-id`, or the config's [[sensor]] unit_id).
+struct MergeIdentity {
+  std::string unit_id;   // empty: keep the store's
+  bool replace = false;  // --replace: the existing EOL sets were dropped
+};
 // The store after merging `result` into `existing` (or a new one): EOL records within
 // `merge_tolerance_c` of a new set are replaced, the others kept; turn state, zero offset, online
-// state, radius band and harmonic switch are kept. Fails beyond kMaxTemperaturePoints records.
+// state, radius band and harmonic switch are kept. It records `sensor` and the unit. Sets of
+// another unit are never merged: a store of unit A refuses unit B's sets unless `replace`, and then
+// A's online state goes and the turn is unknown. Fails beyond kMaxTemperaturePoints records.
 [[nodiscard]] Result<calib::SensorCalibration, Error> merge_calibration(
     const std::optional<calib::SensorCalibration>& existing, const CalibrateResult& result, int sensor,
-    const std::string& date_iso, double merge_tolerance_c = 5.0);
+    const std::string& date_iso, double merge_tolerance_c = 5.0, const MergeIdentity& identity = {});
 
 [[nodiscard]] std::string utc_now_iso8601();
 
