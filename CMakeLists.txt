@@ -13,6 +13,7 @@ option(ANGLEGW_WERROR "Treat warnings as errors" OFF)
 option(ANGLEGW_BUILD_TESTS "Build the unit and vcan tests" ON)
 option(ANGLEGW_BUILD_BENCH "Build the benchmarks" ON)
 option(ANGLEGW_BUILD_FUZZ "Build libFuzzer targets (clang only)" OFF)
+option(ANGLEGW_PYTHON "Build the Python package (pybind11, numpy) into <build>/python" ON)
 set(ANGLEGW_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined', 'undefined' or 'thread'")
 
 # Results must equal cantools' to the last bit: no fused multiply-add anywhere.
@@ -54,6 +55,9 @@ add_subdirectory(eol)
 add_subdirectory(gateway)
 add_subdirectory(cli)
 add_subdirectory(packaging)
+if(ANGLEGW_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(ANGLEGW_BUILD_TESTS)
   enable_testing()

@@ -10,6 +10,7 @@ packages=(
   can-utils user-mode-linux kmod iproute2 python3 python3-canmatrix binutils
   chromium help2man lintian file
   zlib1g-dev python3-can locales tzdata
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed
 )
 
 missing=()

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's test command: every test of the project, as CI runs it.
 #   1. install missing Debian packages
-#   2. `ci` preset (gcc, -Werror): every target built, unit tests natively, the Debian package
+#   2. `ci` preset (gcc, -Werror): every target built, unit tests natively, the Python package's
+#      pytest suite (/usr/bin/python3 -m pytest python/tests, on build/ci), the Debian package
 #      built from it (cpack), checked, installed and purged
 #   3. `asan` preset (clang ASan+UBSan): unit tests natively, each fuzzer for FUZZ_SECONDS
 #   3b. `tsan` preset (clang ThreadSanitizer): the targets of the threaded tests only (unit_gateway:
@@ -66,15 +67,39 @@ run_ctest() {  # run_ctest NAME [prefix command...] -- CTEST ARGS
 
 # A skipped test is a failure: install-deps installs every part the tests use. The one exception is
 # a developer's machine without ../shared (never CI), where the corpus tests skip saying so.
-check_skips() {  # check_skips NAME SKIPPED
+check_skips() {  # check_skips NAME SKIPPED [PATTERN of the log's skip lines]
   [ "$2" -gt 0 ] || return 0
   if [ ! -d ../shared/dbc-corpus ] && [ "${CI:-}" != true ]; then
     echo "test.sh: $1: $2 tests skipped: ../shared is missing on this machine"
     return 0
   fi
   echo "test.sh: $1: $2 tests skipped (a skip is allowed only where ../shared is missing, never in CI):"
-  grep -E '\*\*\*Skipped' "$logs/$1.log" | sed 's/^/  /'
+  grep -E "${3:-\*\*\*Skipped}" "$logs/$1.log" | sed 's/^/  /'
   failures+=("$1-skipped")
+}
+
+# The Python package's suite with Debian's interpreter (python3 on PATH may be another one),
+# counted in the closing line like the C++ tests; -rs lists every skip with its reason.
+run_pytest() {  # run_pytest NAME BUILD_DIR
+  local name=$1
+  PYTHONDONTWRITEBYTECODE=1 ANGLEGW_BUILD_DIR="$2" /usr/bin/python3 -m pytest python/tests -q -rs \
+    -p no:cacheprovider 2>&1 | tee "$logs/$name.log"
+  local rc=${PIPESTATUS[0]}
+  local summary passed failed skipped
+  summary=$(grep -E '[0-9]+ (passed|failed|errors?)' "$logs/$name.log" | tail -n 1)
+  if [ -z "$summary" ]; then
+    echo "test.sh: $name: pytest printed no summary (no tests ran?)"; failures+=("$name"); return
+  fi
+  passed=$(grep -oE '[0-9]+ passed' <<<"$summary" | grep -oE '[0-9]+' || echo 0)
+  failed=$(( $(grep -oE '[0-9]+ failed' <<<"$summary" | grep -oE '[0-9]+' || echo 0) + \
+             $(grep -oE '[0-9]+ errors?' <<<"$summary" | grep -oE '[0-9]+' || echo 0) ))
+  skipped=$(grep -oE '[0-9]+ skipped' <<<"$summary" | grep -oE '[0-9]+' || echo 0)
+  passed_total=$(( passed_total + passed ))
+  failed_total=$(( failed_total + failed ))
+  skipped_total=$(( skipped_total + skipped ))
+  [ "$passed" -gt 0 ] || { echo "test.sh: $name: no tests passed"; failures+=("$name"); }
+  [ "$rc" -eq 0 ] || failures+=("$name")
+  check_skips "$name" "$skipped" '^SKIPPED'
 }
 
 fuzz_failure_report() {  # the sanitizer's verdict first, then the input that caused it
@@ -93,6 +118,8 @@ step "build: ci preset (gcc, warnings as errors)"
 if build ci; then
   step "unit tests (ci, native)"
   run_ctest unit-ci -- --test-dir build/ci -L unit -j "$jobs"
+  step "Python package (ci build: pytest)"
+  run_pytest python-ci "$root/build/ci"
   step "Debian package (from the ci build: contents, lintian, dpkg -i, purge)"
   run_ctest package-ci -- --test-dir build/ci -L package
   if [[ " $vcan_presets " == *" ci "* ]]; then

@@ -32,6 +32,8 @@ const std::map<std::string, std::set<std::string>>& allowed_includes() {
       {"eol", {"common", "dbc", "protocol", "calib", "config"}},
       {"gateway", {"common", "dbc", "protocol", "calib", "config"}},
       {"cli", {"common", "dbc", "protocol", "calib", "config", "sim", "eol", "gateway"}},
+      // The Python package binds the rooms' public headers; no room includes it.
+      {"python", {"common", "dbc", "protocol", "calib", "config", "eol", "gateway"}},
   };
   return rules;
 }
