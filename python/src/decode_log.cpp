@@ -81,6 +81,26 @@ class LogDecoder {
     }
   }
 
+  // Columns of their final size before decoding these frames: no regrowth in the decoding pass.
+  void reserve(const std::uint32_t* ids, const bool* extended, std::size_t n) {
+    std::vector<std::size_t> frames(columns_.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const dbc::MessageCodec* codec = dbc_->codec.find(ids[i], extended[i]);
+      if (codec == nullptr) continue;
+      const std::int32_t slot = slot_of_[static_cast<std::size_t>(codec - dbc_->codec.messages().data())];
+      if (slot >= 0) ++frames[static_cast<std::size_t>(slot)];
+    }
+    for (std::size_t slot = 0; slot < columns_.size(); ++slot) {
+      MessageColumns& c = columns_[slot];
+      c.timestamp_ns.reserve(c.timestamp_ns.size() + frames[slot]);
+      c.flags.reserve(c.flags.size() + frames[slot]);
+      for (std::size_t i = 0; i < c.kinds.size(); ++i) {
+        if (c.kinds[i] == ColumnKind::kDouble) c.doubles[i].reserve(c.doubles[i].size() + frames[slot]);
+        else c.words[i].reserve(c.words[i].size() + frames[slot]);
+      }
+    }
+  }
+
   // {message name: {"timestamp_ns": ..., "decode_flags": ..., signal: column, ...}}, moving the columns.
   py::dict take() {
     py::dict out;
@@ -168,6 +188,7 @@ py::dict decode_arrays(const DatabaseHandle& db, const Column<std::int64_t>& tim
   bool too_long = false;
   {
     py::gil_scoped_release released;
+    decoder.reserve(ids, ext, static_cast<std::size_t>(n));
     for (py::ssize_t i = 0; i < n; ++i) {
       const std::size_t length_i = len[i];
       if (length_i > width) {

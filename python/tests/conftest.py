@@ -21,6 +21,8 @@ SHARED_DIR = SOURCE_DIR.parent / "shared"
 CLI = BUILD_DIR / "bin" / "anglegw"
 
 sys.path.insert(0, str(BUILD_DIR / "python"))
+# Processes started by the tests (Dask's workers) import the same build.
+os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(BUILD_DIR / "python"), os.environ.get("PYTHONPATH")]))
 
 
 def require_shared():
