@@ -128,7 +128,8 @@ def batch_bench(tmp):
     print(f"  serial loop                 wall {s:.3f} s  ({1e3 * s / 16:.1f} ms per log)")
     for workers in (1, 2):
         with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None, worker_dashboard_address=None) as cluster, \
+                                      dashboard_address=None, worker_dashboard_address=None,
+                                      local_directory=tmp) as cluster, \
                 distributed.Client(cluster) as client:
             batch.run(paths[:workers], client=client, as_dataframe=False)  # workers import anglegw first
             walls = [timed(lambda: batch.run(paths, client=client, as_dataframe=False))[1] for _ in range(rounds)]

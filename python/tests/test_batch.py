@@ -40,7 +40,7 @@ def equal_tables(a, b):
             assert np.array_equal(a[name], b[name]), name
 
 
-def test_a_local_cluster_gives_the_serial_table(fleet):
+def test_a_local_cluster_gives_the_serial_table(fleet, tmp_path):
     distributed = pytest.importorskip("distributed")  # install-deps installs it: test.sh fails on a skip
     serial = batch.run(fleet, as_dataframe=False)
     assert list(serial["path"]) == fleet
@@ -50,7 +50,8 @@ def test_a_local_cluster_gives_the_serial_table(fleet):
     assert np.isnan(serial["residual_rms_deg"][14]) and serial["reference_frames"][14] == 0
     assert serial["faults"][15] > 0 and np.all(serial["faults"][:14] == 0)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, worker_dashboard_address=None) as cluster, \
+                                  dashboard_address=None, worker_dashboard_address=None,
+                                  local_directory=str(tmp_path)) as cluster, \
             distributed.Client(cluster) as client:
         assert len(client.scheduler_info()["workers"]) == 2
         assert all(address.startswith("tcp://127.0.0.1:") for address in client.scheduler_info()["workers"])
