@@ -208,6 +208,13 @@ py::dict params_dict(const calib::SensorParams& p) {
   d["phase_x_deg"] = p.phase_x_deg;
   d["phase_y_deg"] = p.phase_y_deg;
   d["phase_shift_deg"] = p.phase_shift_deg();
+  py::dict harmonics;  // order -> the four coefficients (counts), the orders that are not zero
+  for (int h = 2; h <= calib::kMaxHarmonicOrder; ++h) {
+    const auto& t = p.harmonics[static_cast<std::size_t>(h)];
+    if (t.x_cos != 0.0 || t.x_sin != 0.0 || t.y_cos != 0.0 || t.y_sin != 0.0)
+      harmonics[py::int_(h)] = py::make_tuple(t.x_cos, t.x_sin, t.y_cos, t.y_sin);
+  }
+  d["harmonics"] = harmonics;
   return d;
 }
 

@@ -150,17 +150,10 @@ py::dict decode_file(const DatabaseHandle& db, const py::object& path, const std
     if (!reader) {
       failed = reader.error();
     } else {
-      protocol::LogRecord record;
-      while (true) {
-        auto next = reader->next(record);
-        if (!next) {
-          failed = next.error();
-          break;
-        }
-        if (!next.value()) break;
+      failed = read_each(reader.value(), [&](const protocol::LogRecord& record) {
         const protocol::Frame& f = record.frame;
         decoder.add(f.timestamp_ns, f.id, f.extended, f.flags, f.payload());
-      }
+      });
     }
   }
   if (failed) raise(*failed);

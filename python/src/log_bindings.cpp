@@ -86,16 +86,7 @@ py::dict read_log_columns(const std::string& path, const protocol::LogReadOption
       failed = opened.error();
     } else {
       reader.emplace(std::move(opened.value()));
-      protocol::LogRecord record;
-      while (true) {
-        auto next = reader->next(record);
-        if (!next) {
-          failed = next.error();
-          break;
-        }
-        if (!next.value()) break;
-        columns.append(record);
-      }
+      failed = read_each(*reader, [&](const protocol::LogRecord& record) { columns.append(record); });
     }
   }
   if (failed) raise(*failed);

@@ -3,6 +3,7 @@
 // returns and replay() gives back as its output frames.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -29,6 +30,18 @@ class LogColumns {
   std::vector<std::int16_t> interface_;
   std::vector<std::string> interfaces_;
 };
+
+// Hands every record of `reader` to on_record(const LogRecord&); the reader's error, if any.
+template <typename OnRecord>
+[[nodiscard]] std::optional<Error> read_each(protocol::LogReader& reader, OnRecord&& on_record) {
+  protocol::LogRecord record;
+  while (true) {
+    auto next = reader.next(record);
+    if (!next) return next.error();
+    if (!next.value()) return std::nullopt;
+    on_record(record);
+  }
+}
 
 // Reads a whole log (GIL released) into columns; errors raise. Returns the columns with the
 // reader's counts ("format", "records", "skipped", "malformed", "first_errors", "summary").
