@@ -104,3 +104,20 @@ def test_replay_with_a_bad_config_raises_file_line_col(bench_logs, tmp_path):
     config.write_text("[gateway]\nstats_interval_s = -4\n")
     with pytest.raises(anglegw.BadDataError, match=f"^{config}:2:"):
         anglegw.replay(bench_logs["stepping"], config=config)
+
+
+def test_decode_log_gives_dataframes_only_with_pandas(bench_logs):
+    db = anglegw.Database.load()
+    columns = db.decode_log(bench_logs["stepping"], as_dataframe=False)
+    try:
+        import pandas
+    except ImportError:  # python3-pandas is optional: asking for a DataFrame says what is missing
+        with pytest.raises(anglegw.UsageError, match="python3-pandas"):
+            db.decode_log(bench_logs["stepping"], as_dataframe=True)
+        assert isinstance(db.decode_log(bench_logs["stepping"])["SENSOR_RAW"], dict)
+        return
+    frames = db.decode_log(bench_logs["stepping"])
+    assert isinstance(frames["SENSOR_RAW"], pandas.DataFrame)
+    for message, table in columns.items():
+        for column, values in table.items():
+            assert np.array_equal(frames[message][column].to_numpy(), values, equal_nan=True), (message, column)
