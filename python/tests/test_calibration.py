@@ -128,3 +128,20 @@ def test_a_corrupt_store_raises_with_the_reason(tmp_path):
         anglegw.CalibrationStore(path).read()
     with pytest.raises(anglegw.BadDataError):
         anglegw.Calibration.from_json("not json")
+
+
+@pytest.mark.parametrize("method", ["ellipse", "minmax"])
+def test_temperature_plateaus_give_the_clis_sets(cli, tmp_path, method):
+    """Three plateaus (-30, 25, 90 °C) with drift: one set per plateau, as the CLI makes them."""
+    from conftest import SOURCE_DIR
+    log = tmp_path / "plateaus.log"
+    cli("simulate", "--config", SOURCE_DIR / "sim/configs/simulate-temperature-plateaus.toml", "--output", log)
+    expected = cli_json(cli, log, "--method", method)
+    raw = anglegw.Database.load().decode_log(log, messages=["SENSOR_RAW"], as_dataframe=False)["SENSOR_RAW"]
+    ok = raw["SENSOR_STATUS"] == 0
+    cal = anglegw.calibrate(raw["X_RAW"][ok], raw["Y_RAW"][ok], method=method, temperature=raw["TEMPERATURE"][ok],
+                            timestamps_ns=raw["timestamp_ns"][ok])
+    for key in LOG_FIELDS:
+        expected.pop(key)
+    assert cal.report == expected and expected["sets"] == 3
+    assert [round(s["temperature_c"]) for s in cal.sets] == [-30, 25, 90]
