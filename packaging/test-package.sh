@@ -55,6 +55,9 @@ expect "/lib/systemd/system/anglegw-can@.service"
 expect "/lib/systemd/system/anglegw-vcan@.service"
 expect /usr/lib/sysusers.d/anglegw.conf
 expect /usr/share/anglegw/dbc/anglegw.dbc
+expect /usr/share/anglegw/dbc/opendbc/vw_mqb.dbc
+expect /usr/share/anglegw/dbc/opendbc/LICENSE
+expect /usr/share/anglegw/configs/roles-vw-lwi01.toml
 expect /usr/share/anglegw/configs/gateway.toml
 expect /usr/share/doc/anglegw/copyright
 expect /usr/share/doc/anglegw/changelog.gz
@@ -90,6 +93,12 @@ mkdir -p "$work/use" && cd "$work/use"
 frames=$(/usr/bin/anglegw dbc decode /usr/share/anglegw/dbc/anglegw.dbc out.log | grep -c '"ANGLE_OUT"' || true)
 [ "$frames" -ge 1900 ] || fail "only $frames ANGLE_OUT frames from the installed gateway"
 ok "the installed gateway replayed 2 s from $work/use: $frames ANGLE_OUT frames"
+# The installed OEM examples reach the installed DBCs by their relative paths.
+for example in /usr/share/anglegw/configs/roles-*.toml; do
+  /usr/bin/anglegw run --config "$example" --calib "$work/use/oem.json" --replay in.log --output oem.log 2> oem.err ||
+    { cat oem.err; fail "run --config $example from $work/use"; }
+done
+ok "every installed OEM example replayed from $work/use"
 
 verify_err=$(systemd-analyze verify /lib/systemd/system/anglegw.service 2>&1 >/dev/null || true)
 [ -z "$verify_err" ] || fail "systemd-analyze verify anglegw.service: $verify_err"

@@ -36,11 +36,17 @@ Result<void, Error> bind_sensor(const SensorConfig& sensor, const protocol::Role
 
 }  // namespace
 
-Result<protocol::RoleMap, Error> build_role_map(const SensorConfig& sensor) {
+Result<protocol::RoleMap, Error> build_role_map(const SensorConfig& sensor, bool own_frames) {
   protocol::RoleMap map = protocol::default_role_map(sensor.number);
   for (const auto& [key, spec] : sensor.roles) {
     if (auto applied = protocol::apply_role_spec(map, key, spec); !applied) {
       return unexpected(applied.error().with_context(fmt::format("sensor {}: roles.{}", sensor.number, key)));
+    }
+  }
+  // iface_status = "": the gateway's own messages are unbound, so none is sent or read.
+  if (!own_frames) {
+    for (const char* slot : {"gw_status_message", "calib_params_message", "calib_ack_message", "calib_cmd_message"}) {
+      if (auto applied = protocol::apply_role_spec(map, slot, ""); !applied) return unexpected(applied.error());
     }
   }
   for (const auto& [key, spec] : sensor.e2e) {
@@ -65,7 +71,7 @@ Result<Binding, Error> bind(const GatewayConfig& config) {
   binding.dbcs.push_back(std::move(main_dbc.value()));
   for (const SensorConfig& sensor : config.sensors) {
     if (!sensor.enabled) continue;
-    auto map = build_role_map(sensor);
+    auto map = build_role_map(sensor, sends_own_frames(config));
     if (!map) return unexpected(map.error());
     if (auto loaded = load_referenced(map.value(), config.strict_dbc, binding); !loaded) {
       return unexpected(loaded.error());

@@ -123,6 +123,14 @@ std::optional<std::string> check_log_level(std::string_view level) {
   return "must be one of " + log_level_names();
 }
 
+// "" (not sent) or iface_out: a third interface for the gateway's own frames is not supported yet.
+std::optional<std::string> check_iface_status(std::string_view value, std::string_view iface_out) {
+  if (value.empty() || value == iface_out) return std::nullopt;
+  if (const auto why = check_interface(value)) return why;
+  return fmt::format("must be \"\" (the gateway's own frames not sent) or iface_out (\"{}\"): another interface for "
+                     "them is not supported yet", iface_out);
+}
+
 struct StringKey {
   std::string_view name;
   std::string GatewayConfig::*member;
@@ -138,7 +146,7 @@ const StringKey kStringKeys[] = {
 
 void read_gateway(TomlReader& reader, const toml::table& gateway, GatewayConfig& config) {
   reader.check_keys(gateway, "gateway",
-                    {"dbc", "iface_in", "iface_out", "calib", "stats_interval_s", "log_level", "strict_dbc"});
+                    {"dbc", "iface_in", "iface_out", "iface_status", "calib", "stats_interval_s", "log_level", "strict_dbc"});
   for (const StringKey& key : kStringKeys) {
     reader.read(gateway, key.name, config.*key.member);
     if (key.check == nullptr) continue;
@@ -147,6 +155,12 @@ void read_gateway(TomlReader& reader, const toml::table& gateway, GatewayConfig&
   }
   reader.read(gateway, "stats_interval_s", config.stats_interval_s, kStatsIntervalRange);
   reader.read(gateway, "strict_dbc", config.strict_dbc);
+  if (const toml::node* status = gateway.get("iface_status")) {
+    std::string value;
+    reader.read(gateway, "iface_status", value);
+    if (const auto why = check_iface_status(value, config.iface_out)) reader.fail_key(*status, "iface_status", *why);
+    config.iface_status = value;
+  }
 }
 
 void read_sensors(TomlReader& reader, const toml::table& root, GatewayConfig& config) {
@@ -205,6 +219,10 @@ Result<void, Error> validate(const GatewayConfig& config) {
     if (const auto why = key.check(config.*key.member))
       return unexpected(Error::bad_data(fmt::format("[gateway] '{}' {}", key.name, *why)));
   }
+  if (config.iface_status) {
+    if (const auto why = check_iface_status(*config.iface_status, config.iface_out))
+      return unexpected(Error::bad_data(fmt::format("[gateway] 'iface_status' {}", *why)));
+  }
   if (!std::isfinite(config.stats_interval_s) || !kStatsIntervalRange.contains(config.stats_interval_s))
     return unexpected(Error::bad_data("[gateway] 'stats_interval_s' must be " + kStatsIntervalRange.describe()));
   for (const SensorConfig& sensor : config.sensors) {
@@ -213,8 +231,30 @@ Result<void, Error> validate(const GatewayConfig& config) {
   return {};
 }
 
+namespace {
+
+// A relative path the file names is its folder's (`relative_to`), so a config runs from anywhere:
+// [gateway] dbc and calib, and the <slot>_dbc roles of the sensors the file lists.
+void resolve_file_paths(const toml::table& root, const std::filesystem::path& relative_to, GatewayConfig& config) {
+  if (relative_to.empty()) return;
+  const auto resolve = [&](std::string& path) {
+    if (!path.empty() && std::filesystem::path(path).is_relative()) path = (relative_to / path).lexically_normal().string();
+  };
+  if (const toml::table* gateway = root["gateway"].as_table()) {
+    if (gateway->contains("dbc")) resolve(config.dbc_path);
+    if (gateway->contains("calib")) resolve(config.calib_path);
+  }
+  if (root.contains("sensor")) {
+    for (auto& sensor : config.sensors)
+      for (auto& [key, value] : sensor.roles)
+        if (key.ends_with("_dbc")) resolve(value);
+  }
+}
+
+}  // namespace
+
 Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_view name,
-                                                const GatewayConfig& base) {
+                                                const GatewayConfig& base, const std::filesystem::path& relative_to) {
   TomlReader reader{std::string(name)};
   const auto root = reader.parse(text);
   if (!root) return unexpected(Error::bad_data(*reader.error()));
@@ -223,6 +263,7 @@ Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_vie
   if (const toml::table* gateway = reader.table(*root, "gateway")) read_gateway(reader, *gateway, config);
   read_sensors(reader, *root, config);
   if (reader.error()) return unexpected(Error::bad_data(*reader.error()));
+  resolve_file_paths(*root, relative_to, config);
   return config;
 }
 
@@ -234,7 +275,8 @@ Result<GatewayConfig, Error> load_config(const std::filesystem::path& path, cons
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) return unexpected(Error::io(fmt::format("{}: read error", path.string())));
-  return parse_config(text.str(), path.string(), base);
+  const std::filesystem::path folder = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  return parse_config(text.str(), path.string(), base, folder);
 }
 
 }  // namespace anglegw::config

@@ -341,6 +341,7 @@ std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* lin
                        {"input_saturated", c.input_saturated},
                        {"input_timeouts", c.input_timeouts},
                        {"saturated", c.saturated},
+                       {"withheld", c.withheld},
                        {"commands", c.commands},
                        {"commands_refused", c.commands_refused},
                        {"online_updates", c.online_updates},

@@ -61,6 +61,7 @@ Result<SensorPipeline, Error> SensorPipeline::create(const config::SensorConfig&
   }
   // With commands disabled, CALIB_CMD is still acknowledged (refused) so a tester knows why.
   pipeline.command_ = roles.message(MessageSlot::kCalibCmd);
+  pipeline.has_validity_signal_ = roles.bound(Role::kAngleValid);
 
   RuntimeState& state = pipeline.state_;
   auto calibration = CalibrationState::create(stored, config);
@@ -315,7 +316,7 @@ void SensorPipeline::emit_angle(std::int64_t time_ns, std::int64_t now_ns, Outpu
   protocol::Frame* slot = out.next_slot();
   if (slot == nullptr) {
     emit_angle_without_room(time_ns, now_ns);
-  } else if (build_angle(time_ns, now_ns, *slot)) {
+  } else if (build_angle(time_ns, now_ns, *slot) == AngleFrame::kBuilt) {
     out.commit();
     ++state_.counters.sent;
   }
@@ -323,18 +324,21 @@ void SensorPipeline::emit_angle(std::int64_t time_ns, std::int64_t now_ns, Outpu
 
 void SensorPipeline::emit_angle_without_room(std::int64_t time_ns, std::int64_t now_ns) noexcept {
   protocol::Frame frame;
-  if (build_angle(time_ns, now_ns, frame)) ++state_.counters.dropped;
+  if (build_angle(time_ns, now_ns, frame) == AngleFrame::kBuilt) ++state_.counters.dropped;
 }
 
 // ANGLE_OUT at `time_ns` (its input's receive time, or its due time) with the flags of `now_ns`.
-bool SensorPipeline::build_angle(std::int64_t time_ns, std::int64_t now_ns, protocol::Frame& frame) noexcept {
+// A value the message cannot carry (beyond a signal's range) is never flagged valid; a message
+// without a validity signal (an OEM frame) is not sent at all unless valid: a receiver treats a
+// missing frame as a fault, a wrong value it cannot see.
+SensorPipeline::AngleFrame SensorPipeline::build_angle(std::int64_t time_ns, std::int64_t now_ns,
+                                                       protocol::Frame& frame) noexcept {
   RuntimeState& s = state_;
   AngleState& a = s.angle;
-  if (!roles_->prepare(MessageSlot::kAngleOut, frame)) return false;
+  if (!roles_->prepare(MessageSlot::kAngleOut, frame)) return AngleFrame::kUnbound;
   frame.timestamp_ns = time_ns;
   const bool stale_now = s.schedule.period_ns(CyclicStream::kAngle) > 0 && stale(now_ns);
   const bool turn_unknown = a.tracker.turn_unknown() || a.turn_reset_unpublished;
-  a.turn_reset_unpublished = false;
   // Not calibrated (no EOL set, no accepted online estimate yet): the raw atan2 may be degrees off.
   const bool calibrated = s.calibration.calibrated();
   bool valid = a.have_valid && a.last_sample_valid && !turn_unknown && !stale_now && calibrated;
@@ -342,11 +346,17 @@ bool SensorPipeline::build_angle(std::int64_t time_ns, std::int64_t now_ns, prot
   protocol::ResolvedRoles::FrameWriter writer(*roles_, MessageSlot::kAngleOut, payload);
   a.angle_saturated =
       writer.write(Role::kAngle, a.have_valid ? a.last_angle_deg : 0.0) == protocol::WriteStatus::kSaturated;
-  if (a.angle_saturated) {
+  const bool rate_saturated =
+      writer.write(Role::kAngleRate, a.have_valid && valid ? a.last_rate_deg_s : 0.0) == protocol::WriteStatus::kSaturated;
+  if (a.angle_saturated || rate_saturated) {
     valid = false;
     ++s.counters.saturated;
   }
-  writer.write(Role::kAngleRate, a.have_valid && valid ? a.last_rate_deg_s : 0.0);
+  if (!valid && !has_validity_signal_) {
+    ++s.counters.withheld;
+    return AngleFrame::kWithheld;  // the turn re-base stays unpublished until a frame goes out
+  }
+  a.turn_reset_unpublished = false;
   writer.write(Role::kAngleValid, valid);
   writer.write(Role::kCalibrated, calibrated);
   writer.write(Role::kOnlineActive, s.calibration.online_active());
@@ -356,7 +366,7 @@ bool SensorPipeline::build_angle(std::int64_t time_ns, std::int64_t now_ns, prot
   writer.write(Role::kTurnUnknown, turn_unknown);
   writer.finish();
   s.sealers[static_cast<std::size_t>(MessageSlot::kAngleOut)].seal(payload);
-  return true;
+  return AngleFrame::kBuilt;
 }
 
 void SensorPipeline::seal_and_push(MessageSlot slot, protocol::Frame& frame, OutputBuffer& out) noexcept {
@@ -488,6 +498,7 @@ void SensorPipeline::emit_status_page(std::int64_t now_ns, OutputBuffer& out) no
   report.signal_faults = s.counters.signal_faults;
   report.input_timeouts = s.counters.input_timeouts;
   report.input_saturated = s.counters.input_saturated;
+  report.withheld = s.counters.withheld;
   report.input_e2e = input_e2e_counters();
   report.uptime_s = (now_ns - s.schedule.start_ns()) / 1'000'000'000;
   report.store_writes = s.counters.store_writes;

@@ -61,6 +61,7 @@ bool StatusPages::next_status(const protocol::ResolvedRoles& roles, const Status
       break;
     case 7:
       write_rolling(roles, Role::kSaturated, report.input_saturated, payload);
+      write_rolling(roles, Role::kWithheld, report.withheld, payload);
       break;
     case 5:
       write_rolling(roles, Role::kUptime, static_cast<std::uint64_t>(std::max<std::int64_t>(report.uptime_s, 0)), payload);

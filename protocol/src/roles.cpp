@@ -59,6 +59,7 @@ constexpr std::array<RoleInfo, kRoleCount> kRoles{{
     {Role::kSaturated, "saturated", S::kGwStatus, false, "SATURATED"},
     {Role::kStoreWrites, "store_writes", S::kGwStatus, false, "STORE_WRITES"},
     {Role::kStoreFailures, "store_failures", S::kGwStatus, false, "STORE_FAILURES"},
+    {Role::kWithheld, "withheld", S::kGwStatus, false, "WITHHELD"},
     {Role::kCalibPage, "calib_page", S::kCalibParams, false, "CALIB_PAGE"},
     {Role::kParamsCalibSource, "params_calib_source", S::kCalibParams, false, "CALIB_SOURCE"},
     {Role::kOffsetX, "offset_x", S::kCalibParams, false, "OFFSET_X"},

@@ -15,7 +15,8 @@ TEST(Config, ShippedExampleParsesToTheDefaults) {
   ASSERT_TRUE(config) << config.error().message;
   const GatewayConfig defaults;
   EXPECT_EQ(config->iface_in, defaults.iface_in);
-  EXPECT_EQ(config->calib_path, defaults.calib_path);
+  // A relative store path in a file is the file's folder's.
+  EXPECT_EQ(config->calib_path, (test::source_dir() / "configs" / defaults.calib_path).lexically_normal().string());
   ASSERT_EQ(config->sensors.size(), 1u);
   EXPECT_EQ(config->sensors[0].number, 1);
   EXPECT_EQ(config->sensors[0].online, OnlineMethod::kRls);

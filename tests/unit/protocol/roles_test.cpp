@@ -169,8 +169,8 @@ ConfigExample load_example(const std::string& file) {
   }
   ex.sources.push_back(shipped().source());
   for (const auto& name : referenced_dbcs(ex.map)) {
-    // Relative paths are relative to the project root (where `anglegw run` starts in the demo).
-    auto loaded = load(anglegw::test::source_dir() / name, name);
+    // Relative paths are the config file's folder's (configs/ reaches dbc/opendbc/ by ../dbc/).
+    auto loaded = load((path.parent_path() / name).lexically_normal(), name);
     if (!loaded) {
       continue;
     }
@@ -824,7 +824,6 @@ const std::vector<AngleSample>& samples() {
 }
 
 TEST(roles_opendbc, hyundai_sas11_frames_decode_to_the_angle_with_valid_counter_and_checksum) {
-  ANGLEGW_REQUIRE_SHARED();
   ConfigExample ex = load_example("roles-hyundai-sas11.toml");
   ASSERT_EQ(ex.sources.size(), 2u);
   const ResolvedRoles roles = resolve_or_fail(ex.map, ex.sources);
@@ -880,7 +879,6 @@ TEST(roles_opendbc, hyundai_sas11_frames_decode_to_the_angle_with_valid_counter_
 }
 
 TEST(roles_opendbc, vw_lwi01_frames_decode_to_the_angle_with_valid_counter_and_checksum) {
-  ANGLEGW_REQUIRE_SHARED();
   ConfigExample ex = load_example("roles-vw-lwi01.toml");
   ASSERT_EQ(ex.sources.size(), 2u);
   const ResolvedRoles roles = resolve_or_fail(ex.map, ex.sources);
@@ -943,7 +941,6 @@ TEST(roles_opendbc, vw_lwi01_frames_decode_to_the_angle_with_valid_counter_and_c
 }
 
 TEST(roles_opendbc, vw_lwi01_recorded_frames_read_through_the_sign_magnitude_binding) {
-  ANGLEGW_REQUIRE_SHARED();
   ConfigExample ex = load_example("roles-vw-lwi01.toml");
   const ResolvedRoles roles = resolve_or_fail(ex.map, ex.sources);
   const BoundMessage* out = roles.message(MessageSlot::kAngleOut);
@@ -957,7 +954,6 @@ TEST(roles_opendbc, vw_lwi01_recorded_frames_read_through_the_sign_magnitude_bin
 }
 
 TEST(roles_opendbc, toyota_coarse_plus_fine_angle) {
-  ANGLEGW_REQUIRE_SHARED();
   ConfigExample ex = load_example("roles-toyota-steer-angle.toml");
   const ResolvedRoles roles = resolve_or_fail(ex.map, ex.sources);
   const BoundMessage* out = roles.message(MessageSlot::kAngleOut);

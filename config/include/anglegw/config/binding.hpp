@@ -20,8 +20,9 @@
 
 namespace anglegw::config {
 
-// The role map of a sensor: the shipped defaults for its number, then the config's overrides.
-[[nodiscard]] Result<protocol::RoleMap, Error> build_role_map(const SensorConfig& sensor);
+// The role map of a sensor: the shipped defaults for its number, then the config's overrides;
+// without `own_frames` (iface_status = "") GW_STATUS, CALIB_PARAMS, CALIB_CMD, CALIB_ACK unbound.
+[[nodiscard]] Result<protocol::RoleMap, Error> build_role_map(const SensorConfig& sensor, bool own_frames = true);
 
 struct SensorBinding {
   int number = 1;

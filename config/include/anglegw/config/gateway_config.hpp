@@ -86,6 +86,10 @@ struct GatewayConfig {
   bool accept_foreign_store = false;
   std::string iface_in = "vcan0";
   std::string iface_out = "vcan0";
+  // Where the gateway's own frames go (GW_STATUS, CALIB_PARAMS, CALIB_ACK) and CALIB_CMD is read:
+  // unset = iface_out; "" = nowhere (an OEM emulation on a vehicle bus: ids there may be another
+  // ECU's). Any other interface is refused for now (see docs/configuration.md).
+  std::optional<std::string> iface_status;
   std::string calib_path = "anglegw-calib.json";
   std::vector<SensorConfig> sensors{SensorConfig{}};
   double stats_interval_s = 0.0;  // --stats: one JSON line of counters per interval; 0 off
@@ -99,11 +103,18 @@ struct GatewayConfig {
 [[nodiscard]] Result<void, Error> validate(const SensorConfig& sensor);
 // The [gateway] keys (interfaces, store path, log level, stats interval) and every sensor.
 [[nodiscard]] Result<void, Error> validate(const GatewayConfig& config);
+// Whether GW_STATUS, CALIB_PARAMS and CALIB_ACK are sent and CALIB_CMD read (iface_status != "").
+[[nodiscard]] inline bool sends_own_frames(const GatewayConfig& config) noexcept {
+  return !config.iface_status || !config.iface_status->empty();
+}
 
 // Parses a TOML file on top of `base` (keys not in the file keep base's values). Errors: kIo when
-// the file cannot be read, else kBadData with "file:line:col: message".
+// the file cannot be read, else kBadData with "file:line:col: message". Relative paths the file
+// names ([gateway] dbc and calib, [sensor.roles] <slot>_dbc) resolve against its folder.
 [[nodiscard]] Result<GatewayConfig, Error> load_config(const std::filesystem::path& path, const GatewayConfig& base = {});
+// `relative_to`: the folder relative paths in `text` resolve against (empty: left as written).
 [[nodiscard]] Result<GatewayConfig, Error> parse_config(std::string_view text, std::string_view name,
-                                                        const GatewayConfig& base = {});
+                                                        const GatewayConfig& base = {},
+                                                        const std::filesystem::path& relative_to = {});
 
 }  // namespace anglegw::config

@@ -126,7 +126,8 @@ class SensorPipeline {
   CommandResult set_zero(std::int64_t now_ns) noexcept;
   void emit_angle(std::int64_t time_ns, std::int64_t now_ns, OutputBuffer& out) noexcept;
   [[gnu::cold]] void emit_angle_without_room(std::int64_t time_ns, std::int64_t now_ns) noexcept;
-  bool build_angle(std::int64_t time_ns, std::int64_t now_ns, protocol::Frame& frame) noexcept;
+  enum class AngleFrame : std::uint8_t { kUnbound, kBuilt, kWithheld };
+  AngleFrame build_angle(std::int64_t time_ns, std::int64_t now_ns, protocol::Frame& frame) noexcept;
   void emit_status_page(std::int64_t now_ns, OutputBuffer& out) noexcept;
   void emit_params_page(std::int64_t now_ns, int page, OutputBuffer& out) noexcept;
   void emit_all_params_pages(std::int64_t now_ns, OutputBuffer& out) noexcept;
@@ -141,6 +142,7 @@ class SensorPipeline {
   const protocol::ResolvedRoles* roles_;
   const protocol::BoundMessage* input_ = nullptr;
   const protocol::BoundMessage* command_ = nullptr;
+  bool has_validity_signal_ = true;  // ANGLE_OUT has a validity role: else an invalid angle is withheld
   RuntimeState state_;
   SaveFunction save_function_ = nullptr;
   void* save_context_ = nullptr;

@@ -47,7 +47,10 @@ struct PipelineCounters {
   std::uint64_t commands = 0;
   std::uint64_t commands_refused = 0;
   std::uint64_t online_updates = 0;
-  std::uint64_t saturated = 0;       // ANGLE beyond its signal's range
+  std::uint64_t saturated = 0;       // ANGLE or ANGLE_RATE beyond its signal's range
+  // ANGLE_OUT frames not sent: the output message has no validity signal and the angle was not
+  // valid (or not representable): a missing frame, never a wrong one (GW_STATUS page 7 WITHHELD)
+  std::uint64_t withheld = 0;
   std::uint64_t store_writes = 0;    // of this sensor's store, set by the owner (GW_STATUS page 6)
   std::uint64_t store_failures = 0;
   protocol::E2eCounters e2e{};       // of SENSOR_RAW: rejected by reason, lost, resync

@@ -17,7 +17,7 @@ struct StatusReport {
   BusStateValue bus_state = BusStateValue::kErrorActive;
   double online_quality = 0.0;  // 0-1
   double temperature_c = 0.0;
-  std::uint64_t received = 0, sent = 0, dropped = 0, signal_faults = 0, input_timeouts = 0, input_saturated = 0;
+  std::uint64_t received = 0, sent = 0, dropped = 0, signal_faults = 0, input_timeouts = 0, input_saturated = 0, withheld = 0;
   protocol::E2eCounters input_e2e{};
   std::int64_t uptime_s = 0;
   std::uint64_t store_writes = 0, store_failures = 0;

@@ -103,6 +103,7 @@ enum class Role : std::uint8_t {
   kSaturated,          // SATURATED           page 7
   kStoreWrites,        // STORE_WRITES        page 6
   kStoreFailures,      // STORE_FAILURES      page 6
+  kWithheld,           // WITHHELD            page 7
   // kCalibParams (multiplexed: write kCalibPage first)
   kCalibPage,          // CALIB_PAGE
   kParamsCalibSource,  // CALIB_SOURCE
@@ -121,7 +122,7 @@ enum class Role : std::uint8_t {
   kAckSequence,  // SEQUENCE
   kAckResult,    // RESULT
 };
-inline constexpr std::size_t kRoleCount = 48;
+inline constexpr std::size_t kRoleCount = 49;
 
 enum class BindingKind : std::uint8_t {
   kDirect,         // "direct"
