@@ -9,7 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev
   can-utils user-mode-linux kmod iproute2 python3 python3-canmatrix binutils
   chromium help2man lintian file
-  zlib1g-dev python3-can locales tzdata
+  zlib1g-dev libssl-dev python3-can python3-cryptography locales tzdata
 )
 
 missing=()

@@ -20,7 +20,7 @@ namespace {
 
 struct RunFlags {
   std::string config_path;
-  std::optional<std::string> dbc, iface_in, iface_out, calib, mode, online, log_level;
+  std::optional<std::string> dbc, iface_in, iface_out, calib, command_key, mode, online, log_level;
   std::vector<int> sensors;
   std::string replay, output = "-";
   bool merge = false;
@@ -42,6 +42,7 @@ Result<config::GatewayConfig, Error> resolve_config(const RunFlags& flags) {
   if (flags.iface_in) config.iface_in = *flags.iface_in;
   if (flags.iface_out) config.iface_out = *flags.iface_out;
   if (flags.calib) config.calib_path = *flags.calib;
+  if (flags.command_key) config.command_key_file = *flags.command_key;
   if (flags.log_level) config.log_level = *flags.log_level;
   if (flags.stats_s > 0) config.stats_interval_s = flags.stats_s;
   if (!flags.sensors.empty()) {
@@ -132,6 +133,8 @@ void register_run(CLI::App& app, Outcome& /*outcome: success or an exception*/) 
   run->add_option("--iface-in", flags->iface_in, "interface the sensor frames arrive on (default vcan0)");
   run->add_option("--iface-out", flags->iface_out, "interface the gateway sends on (default vcan0)");
   run->add_option("--calib", flags->calib, "calibration store of sensor 1 (default ./anglegw-calib.json)");
+  run->add_option("--command-key", flags->command_key,
+                  "key file of the authenticated commands ([gateway] command_key_file; none: commands refused)");
   run->add_option("--sensor", flags->sensors, "sensor(s) to serve, 1 and/or 2 (repeatable)")
       ->check(CLI::Range(1, 2));
   run->add_option("--mode", flags->mode, "ANGLE_OUT mode: event (one per input frame) or cyclic")

@@ -128,12 +128,14 @@ const StringKey kStringKeys[] = {
     {"iface_in", &GatewayConfig::iface_in, check_interface},
     {"iface_out", &GatewayConfig::iface_out, check_interface},
     {"calib", &GatewayConfig::calib_path, check_store_path},
+    {"command_key_file", &GatewayConfig::command_key_file, nullptr},  // empty: no key
     {"log_level", &GatewayConfig::log_level, check_log_level},
 };
 
 void read_gateway(TomlReader& reader, const toml::table& gateway, GatewayConfig& config) {
   reader.check_keys(gateway, "gateway",
-                    {"dbc", "iface_in", "iface_out", "calib", "stats_interval_s", "log_level", "strict_dbc"});
+                    {"dbc", "iface_in", "iface_out", "calib", "command_key_file", "stats_interval_s", "log_level",
+                     "strict_dbc"});
   for (const StringKey& key : kStringKeys) {
     reader.read(gateway, key.name, config.*key.member);
     if (key.check == nullptr) continue;

@@ -2,10 +2,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sys/eventfd.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <limits>
 #include <optional>
 
+#include "anglegw/gateway/command_key.hpp"
+#include "anglegw/gateway/freshness_file.hpp"
 
 namespace anglegw::gateway {
 
@@ -15,6 +20,7 @@ struct Gateway::Build {
   std::vector<SensorPipeline> pipelines;
   std::vector<std::filesystem::path> store_paths;
   std::vector<calib::StoreLock> locks;  // the stores not locked before
+  std::unique_ptr<protocol::CommandAuthenticator> authenticator;
 };
 
 namespace {
@@ -64,6 +70,13 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
   auto binding = config::bind(config);
   if (!binding) return unexpected(binding.error());
   build.binding = std::move(binding.value());
+  if (!config.command_key_file.empty()) {
+    auto key = load_command_key(config.command_key_file);
+    if (!key) return unexpected(key.error());
+    auto authenticator = protocol::CommandAuthenticator::create(key.value());
+    if (!authenticator) return unexpected(authenticator.error());
+    build.authenticator = std::make_unique<protocol::CommandAuthenticator>(std::move(authenticator.value()));
+  }
   for (const config::SensorConfig& sensor : config.sensors) {
     if (!sensor.enabled) continue;
     const std::filesystem::path store = calib::store_path_for(config.calib_path, sensor.number);
@@ -77,6 +90,10 @@ Result<Gateway::Build, Error> Gateway::build(const config::GatewayConfig& config
     if (!stored) return unexpected(stored.error());
     auto pipeline = SensorPipeline::create(sensor, *build.binding.roles(sensor.number), stored.value());
     if (!pipeline) return unexpected(pipeline.error().with_context("sensor " + std::to_string(sensor.number)));
+    auto freshness = load_freshness(freshness_path(store));
+    if (!freshness) return unexpected(freshness.error());
+    pipeline->set_command_freshness(freshness.value());
+    pipeline->set_authenticator(build.authenticator.get());
     build.pipelines.push_back(std::move(pipeline.value()));
     build.store_paths.push_back(store);
   }
@@ -102,12 +119,16 @@ Result<std::unique_ptr<Gateway>, Error> Gateway::create(const config::GatewayCon
   std::unique_ptr<Gateway> gateway(new Gateway());
   gateway->log_ = std::move(log);
   gateway->persist_ = persist;
+  gateway->command_done_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (gateway->command_done_fd_ < 0) return unexpected(Error::io("eventfd: cannot create the command wake-up"));
   gateway->install(std::move(built.value()));
   return gateway;
 }
 
 void Gateway::install(Build built) {
+  settle_commands_before_install();
   store_writer_.reset();  // joins the old worker (it writes what is pending): nothing in flight
+  authenticator_ = std::move(built.authenticator);  // the pipelines point to it
   config_ = std::move(built.config);
   binding_ = std::move(built.binding);
   pipelines_ = std::move(built.pipelines);
@@ -127,29 +148,85 @@ void Gateway::install(Build built) {
   posted_generation_.assign(pipelines_.size(), 0);
   last_online_post_ns_.assign(pipelines_.size(), std::numeric_limits<std::int64_t>::min());
   command_budgets_.assign(pipelines_.size(), WriteBudget{});
+  freshness_budgets_.assign(pipelines_.size(), WriteBudget{});
+  command_tickets_.assign(pipelines_.size(), 0);
   std::vector<calib::SensorCalibration> contents;
   for (auto& pipeline : pipelines_) {
-    pipeline.set_save_function(persist_ ? &Gateway::save_pipeline : nullptr, this);
+    pipeline.set_command_writer(&Gateway::write_command, this);
     contents.push_back(pipeline.calibration_for_store());
   }
-  if (persist_) store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents));
+  if (persist_) {
+    store_writer_ = std::make_unique<StoreWriter>(std::move(built.store_paths), std::move(contents), command_done_fd_);
+  }
 }
 
 Gateway::~Gateway() {
   if (unflushed_) flush_stores();
+  store_writer_.reset();  // its worker writes to the eventfd until it stops
+  if (command_done_fd_ >= 0) ::close(command_done_fd_);
 }
 
-CommandResult Gateway::save_pipeline(void* context, const SensorPipeline& pipeline) {
+SensorPipeline::CommandWrite Gateway::write_command(void* context, const SensorPipeline& pipeline,
+                                                   std::uint32_t freshness, bool save) {
   auto* gateway = static_cast<Gateway*>(context);
   for (std::size_t i = 0; i < gateway->pipelines_.size(); ++i) {
     if (&gateway->pipelines_[i] != &pipeline) continue;
-    if (!gateway->store_writer_) return CommandResult::kFailedStore;
-    if (!gateway->command_budgets_[i].take(gateway->now_ns_)) return CommandResult::kRefusedBusy;
-    gateway->posted_generation_[i] = pipeline.persist_state().generation;
-    return gateway->store_writer_->save_now(i, pipeline.calibration_for_store()) ? CommandResult::kDone
-                                                                                   : CommandResult::kFailedStore;
+    if (!gateway->store_writer_) return SensorPipeline::CommandWrite::kNoStore;
+    const std::int64_t now = gateway->now_ns_;
+    // Accepted commands within the budget (≤ 1/s, ≤ 30/h); SAVE also writes the store now.
+    if (!gateway->freshness_budgets_[i].allows(now) || (save && !gateway->command_budgets_[i].allows(now))) {
+      return SensorPipeline::CommandWrite::kBusy;
+    }
+    gateway->freshness_budgets_[i].take(now);
+    const PersistState* state = nullptr;
+    if (save) {
+      gateway->command_budgets_[i].take(now);
+      state = &pipeline.persist_state();
+      gateway->posted_generation_[i] = state->generation;
+    }
+    gateway->command_tickets_[i] = gateway->store_writer_->post_command(i, freshness, state);
+    return SensorPipeline::CommandWrite::kPosted;
   }
-  return CommandResult::kFailedStore;
+  return SensorPipeline::CommandWrite::kBusy;
+}
+
+void Gateway::answer_commands(std::int64_t now_ns, OutputBuffer& out) noexcept {
+  if (!carried_outcomes_.empty()) [[unlikely]] {
+    for (const auto& [sensor, durable] : carried_outcomes_) {
+      for (auto& pipeline : pipelines_) {
+        if (pipeline.sensor_number() == sensor) pipeline.complete_command(durable, now_ns, out);
+      }
+    }
+    carried_outcomes_.clear();
+  }
+  if (!store_writer_) return;
+  for (std::size_t i = 0; i < pipelines_.size(); ++i) {
+    if (command_tickets_[i] == 0 || store_writer_->command_done(i) < command_tickets_[i]) continue;
+    command_tickets_[i] = 0;
+    pipelines_[i].complete_command(store_writer_->command_ok(i), now_ns, out);
+  }
+}
+
+bool Gateway::commands_in_flight() const noexcept {
+  return !carried_outcomes_.empty() ||
+         std::any_of(command_tickets_.begin(), command_tickets_.end(), [](std::uint64_t t) { return t != 0; });
+}
+
+void Gateway::wait_for_commands() {
+  if (!store_writer_) return;
+  for (std::size_t i = 0; i < command_tickets_.size(); ++i) {
+    if (command_tickets_[i] != 0) store_writer_->wait_for_command(i);
+  }
+}
+
+void Gateway::settle_commands_before_install() {
+  if (!store_writer_) return;
+  wait_for_commands();
+  for (std::size_t i = 0; i < command_tickets_.size(); ++i) {
+    if (command_tickets_[i] == 0) continue;
+    carried_outcomes_.emplace_back(pipelines_[i].sensor_number(), store_writer_->command_ok(i));
+    command_tickets_[i] = 0;
+  }
 }
 
 void Gateway::drain_store_messages() noexcept {
@@ -339,6 +416,8 @@ std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* lin
                        {"saturated", c.saturated},
                        {"commands", c.commands},
                        {"commands_refused", c.commands_refused},
+                       {"commands_refused_auth", c.commands_refused_auth},
+                       {"acks_suppressed", c.acks_suppressed},
                        {"online_updates", c.online_updates},
                        {"store_writes", c.store_writes},
                        {"store_failures", c.store_failures},
@@ -367,6 +446,7 @@ std::string Gateway::stats_json(std::int64_t wall_clock_ns, const LinkStats* lin
     line["store_posts"] = store_posts_;
     line["store_writes"] = store_writer_->writes();
     line["store_failures"] = store_writer_->failures();
+    line["store_writes_off_writer_thread"] = store_writer_->writes_off_worker();  // the start records only
   }
   return line.dump();
 }

@@ -131,6 +131,7 @@ class EventLoop {
 
   // One handler per source.
   void on_input();
+  void on_command_done();
   void on_output_link();
   void on_timer();
   void on_signals();
@@ -216,7 +217,8 @@ Result<void, Error> EventLoop::open_event_sources() {
   if (signal_fd_.get() < 0 || timer_fd_.get() < 0 || epoll_fd_.get() < 0) {
     return unexpected(Error::io(std::string("event loop: ") + std::strerror(errno)));
   }
-  for (const int fd : {input_->fd(), signal_fd_.get(), timer_fd_.get(), separate_output_ ? separate_output_->fd() : -1}) {
+  for (const int fd : {input_->fd(), signal_fd_.get(), timer_fd_.get(), separate_output_ ? separate_output_->fd() : -1,
+                       gateway_.command_done_fd()}) {
     if (fd < 0) continue;
     epoll_event event{};
     event.events = EPOLLIN;
@@ -259,6 +261,7 @@ Result<LiveSummary, Error> EventLoop::run() {
       else if (separate_output_ && fd == separate_output_->fd()) on_output_link();
       else if (fd == timer_fd_.get()) on_timer();
       else if (fd == signal_fd_.get()) on_signals();
+      else if (fd == gateway_.command_done_fd()) on_command_done();
     }
     if (!have_wake_time_) {
       wake_ns_ = monotonic_ns();
@@ -345,7 +348,16 @@ void EventLoop::reload() {
   spdlog::info("reloaded");
 }
 
+// The store writer finished a command's write: reset the eventfd; after_wakeup() answers it.
+void EventLoop::on_command_done() {
+  std::uint64_t count = 0;
+  [[maybe_unused]] const auto drained = ::read(gateway_.command_done_fd(), &count, sizeof count);
+}
+
 void EventLoop::after_wakeup(std::int64_t now_ns) {
+  // Commands whose freshness is durable now take effect and are answered (lock-free check).
+  gateway_.answer_commands(now_ns, out_);
+  queue_outputs();
   // Due frames, and the start of the schedules of sensors a reload added (kNever until started).
   if (gateway_.next_deadline_ns() <= now_ns || gateway_.next_deadline_ns() == kNever) {
     gateway_.tick(now_ns, out_);

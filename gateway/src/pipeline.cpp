@@ -106,6 +106,7 @@ void SensorPipeline::apply_configuration() {
   input_checker.adopt_history(state.input_checker);
   state.input_checker = input_checker;
   state.commands.set_e2e(command_ ? command_->e2e : protocol::E2eConfig{});
+  state.commands.set_authenticator(authenticator_);
   for (std::size_t slot = 0; slot < protocol::kMessageSlotCount; ++slot) {
     const auto* bound = roles_->message(static_cast<MessageSlot>(slot));
     state.sealers[slot] = protocol::E2eSealer(bound ? bound->e2e : protocol::E2eConfig{},
@@ -368,40 +369,98 @@ void SensorPipeline::process_command_frame(const protocol::Frame& frame, std::in
   RuntimeState& s = state_;
   ++s.counters.commands;
   const CommandRequest request = s.commands.receive(*roles_, frame, config_.commands_enabled, now_ns);
-  const CommandResult result = request.refused ? request.refusal : execute(request.command, now_ns);
+  const std::int64_t ack_ns = to_microsecond_grid(frame.timestamp_ns);
+  CommandResult result = request.refused ? request.refusal : CommandResult::kDone;
+  if (!request.refused && request.command != Command::kNop) result = check_command(request.command, now_ns);
+  if (result == CommandResult::kDone && request.command != Command::kNop) {
+    const bool save = request.command == Command::kSave;
+    if (save) mark_persist(false);  // the state SAVE writes
+    const CommandWrite write = s.command_in_flight ? CommandWrite::kBusy
+                               : command_writer_  ? command_writer_(command_writer_context_, *this, request.freshness, save)
+                                                  : CommandWrite::kNoStore;
+    if (write == CommandWrite::kPosted) {
+      s.command_in_flight = request;  // answered by complete_command()
+      return;
+    }
+    result = write == CommandWrite::kBusy ? CommandResult::kRefusedBusy
+             : save                       ? CommandResult::kFailedStore
+                                          : execute(request.command, now_ns);
+  }
   if (result != CommandResult::kDone) ++s.counters.commands_refused;
-  protocol::Frame ack;
-  if (!CommandHandler::ack(*roles_, request, result, ack)) return;
-  ack.timestamp_ns = to_microsecond_grid(frame.timestamp_ns);
-  seal_and_push(MessageSlot::kCalibAck, ack, out);
-  if (s.params_changed) emit_all_params_pages(ack.timestamp_ns, out);
+  if (result == CommandResult::kRefusedAuth) {
+    ++s.counters.commands_refused_auth;
+    if (!s.commands.take_auth_refusal_ack(now_ns)) {
+      ++s.counters.acks_suppressed;
+      return;
+    }
+  }
+  send_ack(request, result, ack_ns, out);
 }
 
-CommandResult SensorPipeline::set_zero(std::int64_t now_ns) noexcept {
-  AngleState& a = state_.angle;
-  // A valid sample must be recent; not stale(), which also needs a published angle: after a
-  // restart with TURN_UNKNOWN none was ever published, and SET_ZERO is what settles it.
-  if (!a.last_sample_valid || now_ns - a.last_valid_ns > state_.sender_clock.input_timeout_ns(config_.stale_timeout_cycles)) {
-    return CommandResult::kRefusedNoValidAngle;
+void SensorPipeline::complete_command(bool durable, std::int64_t now_ns, OutputBuffer& out) noexcept {
+  RuntimeState& s = state_;
+  if (!s.command_in_flight) return;
+  const CommandRequest request = *s.command_in_flight;
+  s.command_in_flight.reset();
+  now_ns = to_microsecond_grid(now_ns);
+  CommandResult result = CommandResult::kFailedStore;
+  if (durable) result = request.command == Command::kSave ? CommandResult::kDone : execute(request.command, now_ns);
+  if (result != CommandResult::kDone) ++s.counters.commands_refused;
+  send_ack(request, result, now_ns, out);
+}
+
+void SensorPipeline::send_ack(const CommandRequest& request, CommandResult result, std::int64_t time_ns,
+                              OutputBuffer& out) noexcept {
+  protocol::Frame ack;
+  if (!state_.commands.ack(*roles_, request, result, ack)) return;
+  ack.timestamp_ns = time_ns;
+  seal_and_push(MessageSlot::kCalibAck, ack, out);
+  if (state_.params_changed) emit_all_params_pages(ack.timestamp_ns, out);
+}
+
+CommandResult SensorPipeline::check_command(Command command, std::int64_t now_ns) const noexcept {
+  const AngleState& a = state_.angle;
+  switch (command) {
+    case Command::kSave:
+      return CommandResult::kDone;
+    case Command::kResetOnline:
+      if (!state_.calibration.has_eol()) return CommandResult::kRefusedNoEolSet;
+      [[fallthrough]];
+    case Command::kSetZero:
+    case Command::kClearZero:
+      // A valid sample must be recent; not stale(), which also needs a published angle: after a
+      // restart with TURN_UNKNOWN none was ever published, and SET_ZERO is what settles it.
+      if (!a.last_sample_valid ||
+          now_ns - a.last_valid_ns > state_.sender_clock.input_timeout_ns(config_.stale_timeout_cycles)) {
+        return CommandResult::kRefusedNoValidAngle;
+      }
+      // The shaft's rate, not ANGLE_RATE: that is 0 while the turn is unknown. A zero or an online
+      // reset taken while the shaft turns lands wherever the shaft happens to be.
+      if (std::fabs(a.shaft_rate.rate_deg_s()) >= config_.set_zero_max_rate_deg_s) {
+        return CommandResult::kRefusedRateTooHigh;
+      }
+      return CommandResult::kDone;
+    default:
+      return CommandResult::kRefusedUnknownCommand;
   }
-  // The shaft's rate, not ANGLE_RATE: that is 0 while the turn is unknown.
-  if (std::fabs(a.shaft_rate.rate_deg_s()) >= config_.set_zero_max_rate_deg_s) return CommandResult::kRefusedRateTooHigh;
+}
+
+void SensorPipeline::set_zero() noexcept {
+  AngleState& a = state_.angle;
   if (a.tracker.turn_unknown()) a.tracker.rebase(a.last_single_deg);
   a.zero_offset_deg = a.tracker.state().angle_deg;
   a.last_angle_deg = 0.0;
   a.last_rate_deg_s = a.shaft_rate.rate_deg_s();
   a.have_valid = true;
-  return CommandResult::kDone;
 }
 
 CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noexcept {
   AngleState& a = state_.angle;
-  CommandResult result = CommandResult::kDone;
+  if (command == Command::kNop) return CommandResult::kDone;
+  if (const CommandResult guard = check_command(command, now_ns); guard != CommandResult::kDone) return guard;
   switch (command) {
-    case Command::kNop:
-      return CommandResult::kDone;
     case Command::kSetZero:
-      result = set_zero(now_ns);
+      set_zero();
       break;
     case Command::kClearZero:
       a.last_angle_deg += a.zero_offset_deg;
@@ -410,19 +469,12 @@ CommandResult SensorPipeline::execute(Command command, std::int64_t now_ns) noex
     case Command::kResetOnline:
       if (!state_.calibration.reset_online()) return CommandResult::kRefusedNoEolSet;
       break;
-    case Command::kSave:
-      // The owner writes the current state itself; no urgent mark, so a SAVE refused for the
-      // write budget queues no write that would take the next second's budget.
-      if (!save_function_) return CommandResult::kFailedStore;
-      return save_function_(save_context_, *this);
     default:
-      return CommandResult::kRefusedUnknownCommand;
+      return CommandResult::kRefusedUnknownCommand;  // SAVE is the owner's write
   }
-  if (result == CommandResult::kDone) {
-    state_.params_changed = true;
-    mark_persist(true);
-  }
-  return result;
+  state_.params_changed = true;
+  mark_persist(true);
+  return CommandResult::kDone;
 }
 
 void SensorPipeline::mark_persist(bool urgent) noexcept {

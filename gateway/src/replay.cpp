@@ -92,6 +92,12 @@ Result<ReplaySummary, Error> run_replay(Gateway& gateway, const ReplayOptions& o
     frame.timestamp_ns = now_ns;
     gateway.process(frame, out);
     write_outputs();
+    // A command's write: no event loop to wake, so wait for it and answer at the command's time.
+    if (gateway.commands_in_flight()) {
+      gateway.wait_for_commands();
+      gateway.answer_commands(now_ns, out);
+      write_outputs();
+    }
     gateway.persist(now_ns);
     if (write_error) return unexpected(*write_error);
   }

@@ -1,10 +1,13 @@
 #include "anglegw/gateway/store_writer.hpp"
 
 #include <pthread.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <csignal>
 #include <exception>
+
+#include "anglegw/gateway/freshness_file.hpp"
 
 namespace anglegw::gateway {
 
@@ -15,10 +18,12 @@ constexpr auto kFailureLogInterval = std::chrono::minutes(1);
 constexpr std::size_t kMaxQueuedMessages = 64;
 }  // namespace
 
-StoreWriter::StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial)
-    : counts_(2 * paths.size()) {
+StoreWriter::StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial,
+                         int done_fd)
+    : counts_(2 * paths.size()), commands_(paths.size()), done_fd_(done_fd) {
   slots_.resize(paths.size());
   for (std::size_t i = 0; i < paths.size(); ++i) {
+    slots_[i].freshness_path = freshness_path(paths[i]);
     slots_[i].path = std::move(paths[i]);
     if (i < initial.size()) slots_[i].content = std::move(initial[i]);
   }
@@ -50,6 +55,31 @@ void StoreWriter::post(std::size_t index, const PersistState& state) {
     slot.replaced = false;  // the running state, merged into the content: no clean stop
   }
   wake_.notify_one();
+}
+
+std::uint64_t StoreWriter::post_command(std::size_t index, std::uint32_t freshness, const PersistState* save) {
+  std::uint64_t ticket = 0;
+  {
+    std::lock_guard lock(mutex_);
+    Slot& slot = slots_.at(index);
+    ticket = ++next_ticket_;
+    slot.command_pending = true;
+    slot.command_freshness = freshness;
+    slot.command_ticket = ticket;
+    slot.command_save = save != nullptr;
+    if (save != nullptr) {
+      slot.pending = *save;
+      slot.replaced = false;
+    }
+  }
+  wake_.notify_one();
+  return ticket;
+}
+
+void StoreWriter::wait_for_command(std::size_t index) {
+  std::unique_lock lock(mutex_);
+  const Slot& slot = slots_.at(index);
+  idle_.wait(lock, [&] { return !slot.command_pending && commands_[index].done.load() >= slot.command_ticket; });
 }
 
 void StoreWriter::replace(std::size_t index, const calib::SensorCalibration& calibration) {
@@ -92,6 +122,7 @@ void StoreWriter::queue_message(std::string text, bool error) {
 }
 
 void StoreWriter::record(std::size_t index, const std::optional<std::string>& error) {
+  if (std::this_thread::get_id() != worker_id_) writes_off_worker_.fetch_add(1, std::memory_order_relaxed);
   Slot& slot = slots_[index];
   const auto now = Clock::now();
   if (!error) {
@@ -176,7 +207,7 @@ std::uint64_t StoreWriter::failures() const {
   return total;
 }
 
-void StoreWriter::write_slot(std::size_t index, std::unique_lock<std::mutex>& lock, bool final_pass) {
+bool StoreWriter::write_slot(std::size_t index, std::unique_lock<std::mutex>& lock, bool final_pass) {
   Slot& slot = slots_[index];
   slot.dirty = false;
   if (!slot.replaced) {
@@ -198,13 +229,45 @@ void StoreWriter::write_slot(std::size_t index, std::unique_lock<std::mutex>& lo
   slot.tried_in_flush = final_pass;
   record(index, error);
   idle_.notify_all();
+  return !error;
+}
+
+void StoreWriter::write_command(std::size_t index, std::unique_lock<std::mutex>& lock) {
+  Slot& slot = slots_[index];
+  slot.command_pending = false;
+  const std::filesystem::path path = slot.freshness_path;
+  const std::uint32_t freshness = slot.command_freshness;
+  const std::uint64_t ticket = slot.command_ticket;
+  const bool save = slot.command_save;
+  busy_ = true;
+  lock.unlock();
+  const auto error = save_freshness(path, freshness);
+  lock.lock();
+  busy_ = false;
+  if (error) queue_message(*error + "; the command was refused (FAILED_STORE)", true);
+  bool ok = !error;
+  if (ok && save) ok = write_slot(index, lock, false);
+  commands_[index].ok.store(ok, std::memory_order_release);
+  commands_[index].done.store(ticket, std::memory_order_release);
+  idle_.notify_all();
+  if (done_fd_ >= 0) {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] const auto written = ::write(done_fd_, &one, sizeof one);  // an eventfd: never blocks
+  }
 }
 
 void StoreWriter::run() {
   std::unique_lock lock(mutex_);
+  worker_id_ = std::this_thread::get_id();
   for (;;) {
     if (busy_) {  // save_now() is writing on the caller's thread
       wake_.wait(lock);
+      continue;
+    }
+    // Commands first: an acknowledgement waits for them.
+    const auto command = std::find_if(slots_.begin(), slots_.end(), [](const Slot& s) { return s.command_pending; });
+    if (command != slots_.end()) {
+      write_command(static_cast<std::size_t>(command - slots_.begin()), lock);
       continue;
     }
     const auto now = Clock::now();

@@ -70,9 +70,12 @@ constexpr std::array<RoleInfo, kRoleCount> kRoles{{
     {Role::kSetTemperature, "set_temperature", S::kCalibParams, false, "SET_TEMPERATURE"},
     {Role::kCommand, "command", S::kCalibCmd, false, "COMMAND"},
     {Role::kCommandSequence, "command_sequence", S::kCalibCmd, false, "SEQUENCE"},
+    {Role::kCommandFreshness, "command_freshness", S::kCalibCmd, false, "FRESHNESS"},
+    {Role::kCommandMac, "command_mac", S::kCalibCmd, false, "MAC"},
     {Role::kAckCommand, "ack_command", S::kCalibAck, false, "COMMAND"},
     {Role::kAckSequence, "ack_sequence", S::kCalibAck, false, "SEQUENCE"},
     {Role::kAckResult, "ack_result", S::kCalibAck, false, "RESULT"},
+    {Role::kAckFreshness, "ack_freshness", S::kCalibAck, false, "FRESHNESS"},
 }};
 
 constexpr bool roles_in_order() {
@@ -84,7 +87,7 @@ constexpr bool roles_in_order() {
   return true;
 }
 static_assert(roles_in_order(), "kRoles must list every Role in enum order");
-static_assert(static_cast<std::size_t>(Role::kAckResult) + 1 == kRoleCount);
+static_assert(static_cast<std::size_t>(Role::kAckFreshness) + 1 == kRoleCount);
 
 struct SlotInfo {
   std::string_view name;

@@ -4,11 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <random>
@@ -16,6 +18,7 @@
 #include <vector>
 
 #include "anglegw/gateway/gateway.hpp"
+#include "anglegw/protocol/command_frame.hpp"
 #include "anglegw/sim/simulator.hpp"
 #include "anglegw/protocol/roles.hpp"
 #include "test_files.hpp"
@@ -47,9 +50,29 @@ inline std::uint8_t reference_crc8h2f(const std::uint8_t* data, std::size_t leng
   return static_cast<std::uint8_t>(crc ^ 0xFF);
 }
 
+// The key the harness's tester uses (and writes, mode 0600, when the configuration names none).
+inline constexpr const char* kTestKeyHex = "2b7e151628aed2a6abf7158809cf4f3c";
+
+// Writes `hex` as a command key file with `mode` (0600 by default).
+inline std::filesystem::path write_key_file(const std::filesystem::path& path, const std::string& hex = kTestKeyHex,
+                                            mode_t mode = 0600) {
+  std::ofstream(path) << hex << "\n";
+  ::chmod(path.c_str(), mode);
+  return path;
+}
+
 class GatewayHarness {
  public:
-  explicit GatewayHarness(config::GatewayConfig config, bool persist = true) : config_(std::move(config)) {
+  // `with_key`: a configuration without command_key_file gets the test key (commands work as a
+  // keyed bench's do); false keeps it keyless.
+  explicit GatewayHarness(config::GatewayConfig config, bool persist = true, bool with_key = true)
+      : config_(std::move(config)) {
+    if (with_key && config_.command_key_file.empty()) {
+      config_.command_key_file = write_key_file(key_dir_.path() / "command.key").string();
+    }
+    auto authenticator = protocol::CommandAuthenticator::create(*protocol::parse_command_key(kTestKeyHex));
+    EXPECT_TRUE(authenticator);
+    authenticator_ = std::make_unique<protocol::CommandAuthenticator>(std::move(authenticator.value()));
     auto dbc = dbc::load_dbc("", false);
     EXPECT_TRUE(dbc) << (dbc ? "" : dbc.error().message);
     dbc_ = std::move(dbc.value());
@@ -69,6 +92,11 @@ class GatewayHarness {
   }
 
   [[nodiscard]] bool ok() const { return gateway_ != nullptr; }
+  // `config` with this harness's key file when it names none (a reload keeps the bench keyed).
+  [[nodiscard]] config::GatewayConfig keyed(config::GatewayConfig config) const {
+    if (config.command_key_file.empty()) config.command_key_file = config_.command_key_file;
+    return config;
+  }
   gateway::Gateway& gateway() { return *gateway_; }
   [[nodiscard]] const protocol::ResolvedRoles& roles(int sensor = 1) const { return *roles_[static_cast<std::size_t>(sensor - 1)]; }
   [[nodiscard]] const std::vector<std::string>& log() const { return log_; }
@@ -82,6 +110,12 @@ class GatewayHarness {
     }
     gateway_->process(frame, out);
     collect(out, truth_deg, faulty);
+    // As a replay does: a command's write is waited for and answered at the command's time.
+    if (gateway_->commands_in_flight()) {
+      gateway_->wait_for_commands();
+      gateway_->answer_commands(frame.timestamp_ns, out);
+      collect(out, std::nan(""), false);
+    }
     gateway_->persist(frame.timestamp_ns);
   }
   void tick_until(std::int64_t now_ns) {
@@ -99,13 +133,20 @@ class GatewayHarness {
     while (simulator.next(sim)) feed(sim.frame, sim.kind == sim::SimFrameKind::kSensor ? sim.angle_deg : std::nan(""), sim.faulty);
   }
 
-  // A CALIB_CMD frame, sealed like a tester would (own counter per sensor).
-  protocol::Frame command(int sensor, int command, int sequence, std::int64_t timestamp_ns, bool corrupt_crc = false) {
+  // A CALIB_CMD frame, sealed like a tester would (own counter per sensor) and, with
+  // `authenticate`, with the test key's MAC over the freshness after the gateway's last one (what
+  // a NOP would have taught it). Without: MAC and freshness 0, as a stranger without the key.
+  protocol::Frame command(int sensor, int command, int sequence, std::int64_t timestamp_ns, bool corrupt_crc = false,
+                          bool authenticate = true) {
     const auto& r = roles(sensor);
+    std::uint32_t last = 0;
+    for (const auto& pipeline : gateway_->pipelines()) {
+      if (pipeline.sensor_number() == sensor) last = pipeline.command_freshness();
+    }
     protocol::Frame frame;
-    r.prepare(protocol::MessageSlot::kCalibCmd, frame);
-    r.write(protocol::Role::kCommand, static_cast<double>(command), frame.payload());
-    r.write(protocol::Role::kCommandSequence, static_cast<double>(sequence), frame.payload());
+    EXPECT_TRUE(protocol::write_command(r, authenticate ? authenticator_.get() : nullptr,
+                                        static_cast<std::uint8_t>(command), static_cast<std::uint8_t>(sequence),
+                                        last + 1, frame));
     auto& sealer = command_sealers_[static_cast<std::size_t>(sensor - 1)];
     if (!sealer) sealer.emplace(r.message(protocol::MessageSlot::kCalibCmd)->e2e);
     sealer->seal(frame.payload());
@@ -116,6 +157,7 @@ class GatewayHarness {
 
   struct Ack {
     int command = -1, sequence = -1, result = -1;
+    std::int64_t freshness = -1;
   };
 
   std::vector<AngleOut> angles[2];
@@ -161,7 +203,8 @@ class GatewayHarness {
           check_e2e(frame, ack_out->e2e.data_id, last_ack_counter_[index]);
           acks[index].push_back({static_cast<int>(r.read(protocol::Role::kAckCommand, frame.payload()).value_or(-1)),
                                  static_cast<int>(r.read(protocol::Role::kAckSequence, frame.payload()).value_or(-1)),
-                                 static_cast<int>(r.read(protocol::Role::kAckResult, frame.payload()).value_or(-1))});
+                                 static_cast<int>(r.read(protocol::Role::kAckResult, frame.payload()).value_or(-1)),
+                                 static_cast<std::int64_t>(r.read(protocol::Role::kAckFreshness, frame.payload()).value_or(-1))});
         }
       }
       if (!matched) other_frames.push_back(frame);
@@ -175,7 +218,9 @@ class GatewayHarness {
     last_counter = counter;
   }
 
+  TempDir key_dir_;
   config::GatewayConfig config_;
+  std::unique_ptr<protocol::CommandAuthenticator> authenticator_;
   std::unique_ptr<dbc::LoadedDbc> dbc_;
   std::vector<std::string> log_;  // before gateway_: outlives the gateway's last log line (its destructor's)
   std::unique_ptr<gateway::Gateway> gateway_;

@@ -552,26 +552,28 @@ TEST_F(GatewayVcan, CommandsOverVcanAreAcknowledgedAndEffective) {
   auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
   ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   Codec codec;
-  auto gateway = start_gateway();
+  const fs::path key = anglegw::test::write_key_file(dir_ / "command.key");
+  auto gateway = start_gateway({"--command-key", key.string()});
+  auto authenticator = anglegw::protocol::CommandAuthenticator::create(
+      *anglegw::protocol::parse_command_key(anglegw::test::kTestKeyHex));
+  ASSERT_TRUE(authenticator);
   anglegw::protocol::E2eSealer sealer(codec.roles->message(MessageSlot::kCalibCmd)->e2e);
-  auto command = [&](int value, int sequence, bool corrupt) {
+  auto command = [&](int value, int sequence, std::uint32_t freshness, bool corrupt) {
     Frame frame;
-    codec.roles->prepare(MessageSlot::kCalibCmd, frame);
-    codec.roles->write(Role::kCommand, static_cast<double>(value), frame.payload());
-    codec.roles->write(Role::kCommandSequence, static_cast<double>(sequence), frame.payload());
+    EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, &authenticator.value(), static_cast<std::uint8_t>(value),
+                                                 static_cast<std::uint8_t>(sequence), freshness, frame));
     sealer.seal(frame.payload());
     if (corrupt) frame.data[0] ^= 0x5A;
     return frame;
   };
-  // At rest at 50°: SET_ZERO (done), a corrupted one (refused E2E), SAVE (done), RESET_ONLINE (done).
-  const std::vector<std::pair<double, Frame>> script{{1.0, command(1, 5, false)},
-                                                     {1.3, command(1, 6, true)},
-                                                     // SAVE a second after SET_ZERO's write:
-                                                     // the store's write budget (1/s)
-                                                     {2.15, command(4, 7, false)},
-                                                     {2.35, command(3, 8, false)}};
+  // At rest at 50°: SET_ZERO (done), a corrupted one (refused E2E), SAVE (done), RESET_ONLINE (done),
+  // each accepted one with the next freshness, a second or more apart (the write budget: 1/s).
+  const std::vector<std::pair<double, Frame>> script{{1.0, command(1, 5, 1, false)},
+                                                     {1.3, command(1, 6, 2, true)},
+                                                     {2.15, command(4, 7, 2, false)},
+                                                     {3.3, command(3, 8, 3, false)}};
   std::size_t next = 0;
-  const Traffic traffic = drive(2.5, 50.0, [&](double t_s, anglegw::protocol::Transport& tx) {
+  const Traffic traffic = drive(3.5, 50.0, [&](double t_s, anglegw::protocol::Transport& tx) {
     if (next < script.size() && t_s >= script[next].first) {
       EXPECT_TRUE(tx.send(script[next].second));
       ++next;
@@ -599,6 +601,72 @@ TEST_F(GatewayVcan, CommandsOverVcanAreAcknowledgedAndEffective) {
   auto stored = anglegw::calib::load_calibration(store());
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_NEAR(stored->calibration.zero_offset_deg, 50.0, 0.1);
+  EXPECT_EQ(read_text(fs::path(store().string() + ".freshness")), "3\n");
+}
+
+TEST_F(GatewayVcan, ACommandFloodLosesNoAngleOutAndWritesOffTheFramePath) {
+  // Issue 13 item 2: 5,000 SAVE frames in 7 s made synchronous writes on the frame path and lost
+  // 72 % of ANGLE_OUT. Here every sensor frame (1 kHz) is followed by a command at bus rate: fresh
+  // SAVEs (authenticated, mostly beyond the write budget: REFUSED_BUSY), forgeries without the
+  // key, replays of an accepted frame, and corrupted CRCs.
+  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
+  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+  Codec codec;
+  const fs::path key = anglegw::test::write_key_file(dir_ / "command.key");
+  auto gateway = start_gateway({"--command-key", key.string()});
+  auto authenticator = anglegw::protocol::CommandAuthenticator::create(
+      *anglegw::protocol::parse_command_key(anglegw::test::kTestKeyHex));
+  ASSERT_TRUE(authenticator);
+  anglegw::protocol::E2eSealer sealer(codec.roles->message(MessageSlot::kCalibCmd)->e2e);
+  std::uint32_t freshness = 0;
+  Frame captured;
+  std::size_t commands = 0, sensor_sent = 0;
+  const Traffic traffic = drive(4.0, 20.0, [&](double t_s, anglegw::protocol::Transport& tx) {
+    ++sensor_sent;
+    if (t_s < 0.3) return;
+    Frame frame;
+    const auto kind = commands % 4;
+    const auto sequence = static_cast<std::uint8_t>(commands);
+    if (kind == 3 && captured.length != 0) {
+      frame = captured;  // a replay: its E2E counter is old, or resynchronises; its freshness is spent
+    } else {
+      const bool keyed = kind == 0;
+      EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, keyed ? &authenticator.value() : nullptr,
+                                                   keyed ? 4 : 1, sequence, keyed ? ++freshness : 0, frame));
+      sealer.seal(frame.payload());
+      if (kind == 2) frame.data[0] ^= 0x5A;
+      if (keyed && captured.length == 0) captured = frame;
+    }
+    if (tx.send(frame)) ++commands;
+  });
+  EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+  const auto stats = last_stats(dir_ / "gateway.out");
+  const auto sensor = stats["sensors"][0];
+  const std::size_t angle_out = count_id(traffic.received, kAngleOut);
+  std::size_t done = 0, auth_refusals = 0;
+  for (const auto& f : traffic.received) {
+    if (f.id != kCalibAck) continue;
+    const auto result = codec.roles->read(Role::kAckResult, f.payload()).value_or(-1);
+    done += result == static_cast<double>(anglegw::gateway::CommandResult::kDone) ? 1 : 0;
+    auth_refusals += result == static_cast<double>(anglegw::gateway::CommandResult::kRefusedAuth) ? 1 : 0;
+  }
+  std::printf("flood: %zu sensor frames, %zu commands; %zu ANGLE_OUT; %zu DONE, %zu REFUSED_AUTH answers, "
+              "%llu refused auth, %llu store writes (%llu off the writer thread), kernel dropped %llu\n",
+              sensor_sent, commands, angle_out, done, auth_refusals,
+              static_cast<unsigned long long>(sensor["commands_refused_auth"].get<std::uint64_t>()),
+              static_cast<unsigned long long>(stats["store_writes"].get<std::uint64_t>()),
+              static_cast<unsigned long long>(stats["store_writes_off_writer_thread"].get<std::uint64_t>()),
+              static_cast<unsigned long long>(stats["input"]["kernel_dropped"].get<std::uint64_t>()));
+  EXPECT_GT(commands, 2000u);
+  EXPECT_EQ(angle_out, sensor_sent) << "no ANGLE_OUT lost";
+  EXPECT_EQ(stats["input"]["kernel_dropped"].get<std::uint64_t>(), 0u);
+  EXPECT_EQ(stats["store_writes_off_writer_thread"].get<std::uint64_t>(), 1u) << "only the start record";
+  EXPECT_GE(done, 2u);
+  EXPECT_LE(done, 5u) << "accepted commands: at most one a second";
+  EXPECT_LE(stats["store_writes"].get<std::uint64_t>(), 2u + 5u) << "start, SAVEs (1/s), clean stop";
+  EXPECT_GT(sensor["commands_refused_auth"].get<std::uint64_t>(), 500u);
+  EXPECT_LE(auth_refusals, 45u) << "REFUSED_AUTH answers: at most 10 a second";
+  EXPECT_EQ(read_text(fs::path(store().string() + ".freshness")).empty(), false);
 }
 
 TEST_F(GatewayVcan, InterfaceDownAndUpTheGatewayResumes) {

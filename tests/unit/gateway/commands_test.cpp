@@ -236,7 +236,7 @@ TEST(Commands, ACommandReplayedAfterAReloadIsRefusedAsRepeated) {
   const std::int64_t t = harness.outputs.back().timestamp_ns;
   protocol::Frame command = harness.command(1, kClearZero, 7, t + 1000);
   harness.feed(command);
-  ASSERT_TRUE(harness.gateway().reload(config_in(run.dir)));
+  ASSERT_TRUE(harness.gateway().reload(harness.keyed(config_in(run.dir))));
   command.timestamp_ns = t + 2000;
   harness.feed(command);
   ASSERT_EQ(harness.acks[0].size(), 2u);
@@ -268,11 +268,12 @@ TEST(Commands, DisabledCommandsAreRefused) {
 }
 
 TEST(Commands, ClearZeroRestoresTheAngle) {
-  CalibratedGateway run(make_simulator(at_rest(37.0, 1.2, 26)));
+  // CLEAR_ZERO more than a second after SET_ZERO: accepted commands are budgeted to one a second.
+  CalibratedGateway run(make_simulator(at_rest(37.0, 2.0, 26)));
   ASSERT_TRUE(run.ready());
   sim::Simulator& simulator = run.simulator;
   GatewayHarness& harness = run.harness;
-  const Marks marks = run_with_commands(harness, simulator, {{0.4, kSetZero, 3}, {0.8, kClearZero, 4}});
+  const Marks marks = run_with_commands(harness, simulator, {{0.4, kSetZero, 3}, {1.5, kClearZero, 4}});
   ASSERT_EQ(harness.acks[0].size(), 2u);
   EXPECT_EQ(harness.acks[0][0].result, kDone);
   EXPECT_EQ(harness.acks[0][1].command, kClearZero);
@@ -305,7 +306,11 @@ TEST(Commands, ResetOnlineReturnsToTheEolSet) {
   eol.eol[0].params.amplitude_y *= 1.04;
   const calib::SensorParams eol_params = eol.eol[0].params;
   ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", eol));
-  GatewayHarness harness(config_in(dir));
+  // The rate guard (set_zero_max_rate_deg_s, 5 °/s by default) would refuse RESET_ONLINE while
+  // the shaft turns; this bench accepts it at 180 °/s (the guard itself: CommandAuth tests).
+  config::GatewayConfig config = config_in(dir);
+  config.sensors[0].set_zero_max_rate_deg_s = 1000.0;
+  GatewayHarness harness(config);
   ASSERT_TRUE(harness.ok());
   const Marks marks = run_with_commands(harness, simulator, {{6.0, kResetOnline, 99}});
   ASSERT_EQ(harness.acks[0].size(), 1u);

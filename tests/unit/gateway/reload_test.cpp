@@ -102,7 +102,7 @@ struct ReloadRun {
     before = h().gateway().pipelines()[0].counters();
     config::GatewayConfig changed = base;
     if (mutate) mutate(changed);
-    const auto reloaded = h().gateway().reload(changed);
+    const auto reloaded = h().gateway().reload(h().keyed(changed));
     EXPECT_EQ(reloaded.has_value(), expect_ok) << (reloaded ? "reloaded" : reloaded.error().message);
   }
   // Simulator run with a reload at kReloadAtS.
@@ -475,7 +475,7 @@ TEST(ReloadRefused, InterfacesNeedARestart) {
     run.feed(simulator, at(kReloadAtS));
     config::GatewayConfig changed = run.base;
     (input ? changed.iface_in : changed.iface_out) = "vcan9";
-    const auto reloaded = run.h().gateway().reload(changed);
+    const auto reloaded = run.h().gateway().reload(run.h().keyed(changed));
     ASSERT_FALSE(reloaded);
     EXPECT_EQ(reloaded.error().kind, ErrorKind::kUsage);
     EXPECT_NE(reloaded.error().message.find(input ? "[gateway] iface_in" : "[gateway] iface_out"), std::string::npos)

@@ -72,6 +72,7 @@ struct Fixture {
   test::TempDir dir;
   fs::path input = dir.path() / "in.log";
   fs::path store = dir.path() / "calib.json";
+  fs::path key = test::write_key_file(dir.path() / "command.key");  // the harness's tester key
   std::size_t sensor_frames = 0;
   std::uint64_t bad_crc = 0;
 
@@ -112,6 +113,7 @@ struct Fixture {
   config::GatewayConfig config() const {
     config::GatewayConfig c;
     c.calib_path = store.string();
+    c.command_key_file = key.string();
     return c;
   }
 
@@ -119,7 +121,7 @@ struct Fixture {
   int replay(const fs::path& in, const fs::path& out, const std::string& extra, const fs::path& stdout_path,
              const fs::path& stderr_path) const {
     const std::string command = test::cli_path().string() + " run --replay " + in.string() + " --output " +
-                                out.string() + " --iface-out vcan7 --calib " + store.string() + " " + extra + " > " +
+                                out.string() + " --iface-out vcan7 --calib " + store.string() + " --command-key " + key.string() + " " + extra + " > " +
                                 stdout_path.string() + " 2> " + stderr_path.string();
     return run_shell(command);
   }
@@ -297,7 +299,7 @@ TEST(Replay, FromStdinToStdoutGivesTheSameOutput) {
   ASSERT_EQ(fixture.replay(fixture.input, out, "", ignored, err), 0) << read_text(err);
   const std::string command = "cat " + fixture.input.string() + " | " + test::cli_path().string() +
                               " run --replay - --output - --iface-out vcan7 --calib " + fixture.store.string() +
-                              " --log-level error > " + piped.string() + " 2> " + err.string();
+                              " --command-key " + fixture.key.string() + " --log-level error > " + piped.string() + " 2> " + err.string();
   ASSERT_EQ(run_shell(command), 0) << read_text(err);
   EXPECT_EQ(read_text(piped), read_text(out));
 }

@@ -76,8 +76,8 @@ const std::vector<Expected>& expected_messages() {
   static const std::vector<Expected> list{
       {"SENSOR_RAW", 0x0A0, 8, "SENSOR_ECU", 1},        {"ANGLE_OUT", 0x0B0, 8, "GATEWAY", 10},
       {"REF_ANGLE", 0x0C0, 6, "REFERENCE", 10},         {"GW_STATUS", 0x300, 8, "GATEWAY", 100},
-      {"CALIB_PARAMS", 0x310, 8, "GATEWAY", 100},       {"CALIB_CMD", 0x6C0, 4, "TESTER", std::nullopt},
-      {"CALIB_ACK", 0x6C8, 5, "GATEWAY", std::nullopt},
+      {"CALIB_PARAMS", 0x310, 8, "GATEWAY", 100},       {"CALIB_CMD", 0x6C0, 8, "TESTER", std::nullopt},
+      {"CALIB_ACK", 0x6C8, 8, "GATEWAY", std::nullopt},
   };
   return list;
 }

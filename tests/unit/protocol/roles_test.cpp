@@ -391,14 +391,27 @@ TEST(roles, calib_command_and_ack) {
   Frame cmd;
   roles.prepare(MessageSlot::kCalibCmd, cmd);
   EXPECT_EQ(cmd.id, 0x6C1u);
-  EXPECT_EQ(cmd.length, 4);
+  EXPECT_EQ(cmd.length, 8);
   roles.write(Role::kCommand, 1.0, cmd.payload());
   roles.write(Role::kCommandSequence, 200.0, cmd.payload());
+  roles.write(Role::kCommandFreshness, 52.0, cmd.payload());
+  roles.write(Role::kCommandMac, static_cast<double>(0xC0FFEE), cmd.payload());
+  EXPECT_EQ(cmd.data[4], 0x34);
+  EXPECT_EQ(cmd.data[5], 0xEE) << "MAC bytes 5..7: the CMAC's first three bytes in order";
+  EXPECT_EQ(cmd.data[6], 0xFF);
+  EXPECT_EQ(cmd.data[7], 0xC0);
   E2eSealer(roles.message(MessageSlot::kCalibCmd)->e2e).seal(cmd.payload());
   E2eChecker checker(roles.message(MessageSlot::kCalibCmd)->e2e);
   EXPECT_TRUE(checker.check(cmd).accepted());
   EXPECT_EQ(roles.read(Role::kCommand, cmd.payload()), 1.0);
   EXPECT_EQ(roles.read(Role::kCommandSequence, cmd.payload()), 200.0);
+  EXPECT_EQ(roles.read(Role::kCommandMac, cmd.payload()), static_cast<double>(0xC0FFEE));
+  Frame ack;
+  roles.prepare(MessageSlot::kCalibAck, ack);
+  EXPECT_EQ(ack.length, 8);
+  roles.write(Role::kAckFreshness, static_cast<double>(0xABCDEF), ack.payload());
+  EXPECT_EQ(ack.data[5], 0xEF) << "FRESHNESS: 24 bits, Intel, bytes 5..7";
+  EXPECT_EQ(ack.data[7], 0xAB);
   // Sensor 1's CALIB_CMD checker refuses sensor 2's command (different DataID).
   const ResolvedRoles one = default_roles(1);
   E2eChecker wrong(one.message(MessageSlot::kCalibCmd)->e2e);

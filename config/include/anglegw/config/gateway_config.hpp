@@ -81,6 +81,9 @@ struct GatewayConfig {
   std::string iface_in = "vcan0";
   std::string iface_out = "vcan0";
   std::string calib_path = "anglegw-calib.json";
+  // The 128-bit key that authenticates state-changing commands (32 hex digits, mode 0600/0640);
+  // empty: no key, every command but NOP is refused (REFUSED_NO_KEY).
+  std::string command_key_file;
   std::vector<SensorConfig> sensors{SensorConfig{}};
   double stats_interval_s = 0.0;  // --stats: one JSON line of counters per interval; 0 off
   std::string log_level = "info";

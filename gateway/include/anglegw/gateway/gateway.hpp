@@ -17,6 +17,7 @@
 #include "anglegw/config/binding.hpp"
 #include "anglegw/config/gateway_config.hpp"
 #include "anglegw/gateway/pipeline.hpp"
+#include "anglegw/protocol/command_mac.hpp"
 #include "anglegw/gateway/store_writer.hpp"
 #include "anglegw/gateway/write_budget.hpp"
 #include "anglegw/protocol/roles.hpp"
@@ -41,6 +42,8 @@ class Gateway {
   [[nodiscard]] static Result<std::unique_ptr<Gateway>, Error> create(const config::GatewayConfig& config,
                                                                             LogFunction log, bool persist = true);
   ~Gateway();
+  Gateway(const Gateway&) = delete;
+  Gateway& operator=(const Gateway&) = delete;
 
   // Once, before the first frame: writes and syncs each store's start record (a gateway holds the
   // store, no clean stop yet), so a kill -9 from then on leaves a store that says so; a store that
@@ -52,8 +55,23 @@ class Gateway {
   // `now_ns`: the loop's clock (SensorPipeline::on_frame); a replay's frame is its own time.
   void process(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept;
   void process(const protocol::Frame& frame, OutputBuffer& out) noexcept { process(frame, frame.timestamp_ns, out); }
-  // Cyclic frames due at now_ns, of every pipeline.
+  // Cyclic frames due at now_ns, of every pipeline; then the answers of commands whose writes
+  // finished (answer_commands).
   void tick(std::int64_t now_ns, OutputBuffer& out) noexcept;
+  // The CALIB_ACKs (and effects) of authenticated commands whose freshness the store writer has
+  // made durable since the last call. Lock-free and cheap: the live loop calls it after every
+  // wake-up, and command_done_fd() wakes it when a write finishes.
+  void answer_commands(std::int64_t now_ns, OutputBuffer& out) noexcept;
+  // Whether a command waits for its write; wait_for_commands() blocks until none does (a replay,
+  // which has no event loop to wake: then answer_commands()).
+  [[nodiscard]] bool commands_in_flight() const noexcept;
+  void wait_for_commands();
+  // An eventfd that becomes readable when a command write finished (read it to reset it).
+  [[nodiscard]] int command_done_fd() const noexcept { return command_done_fd_; }
+  // Store writes made off the writer thread since the last install (only the start records).
+  [[nodiscard]] std::uint64_t store_writes_off_writer_thread() const noexcept {
+    return store_writer_ ? store_writer_->writes_off_worker() : 0;
+  }
   [[nodiscard]] std::int64_t next_deadline_ns() const noexcept;
   // Posts changed state to the store writer: a command's change at once within the store's write
   // budget (WriteBudget), everything else at online_persist_interval_s; passes the writer's log
@@ -91,7 +109,11 @@ class Gateway {
                                                   bool lock_stores, const std::vector<calib::StoreLock>& held);
   // Takes a build: its binding, pipelines and stores, a new store writer seeded with their state.
   void install(Build built);
-  static CommandResult save_pipeline(void* context, const SensorPipeline& pipeline);
+  static SensorPipeline::CommandWrite write_command(void* context, const SensorPipeline& pipeline,
+                                                   std::uint32_t freshness, bool save);
+  // Before the store writer is replaced: waits for the commands in flight and keeps their outcome
+  // by sensor number, for the pipelines that take over (answered by answer_commands()).
+  void settle_commands_before_install();
   // The store writer's log lines, logged on this (the owner's) thread.
   void drain_store_messages() noexcept;
   void write_stores(bool clean_stop);
@@ -105,7 +127,12 @@ class Gateway {
   std::vector<calib::StoreLock> locks_;  // one per store while persisting: one store, one gateway
   std::vector<std::uint64_t> posted_generation_;
   std::vector<std::int64_t> last_online_post_ns_;
-  std::vector<WriteBudget> command_budgets_;  // per store: command writes (≤ 1/s, ≤ 30/h)
+  std::vector<WriteBudget> command_budgets_;    // per store: command writes (≤ 1/s, ≤ 30/h)
+  std::vector<WriteBudget> freshness_budgets_;  // per freshness file: accepted commands (the same)
+  std::vector<std::uint64_t> command_tickets_;  // per pipeline: its command write in flight (0: none)
+  std::vector<std::pair<int, bool>> carried_outcomes_;  // sensor, durable: finished under the old writer
+  std::unique_ptr<protocol::CommandAuthenticator> authenticator_;  // the key's; nullptr: no key
+  int command_done_fd_ = -1;
   std::int64_t now_ns_ = 0;                   // the loop time of the frame being processed
   std::unique_ptr<StoreWriter> store_writer_;
   bool persist_ = true;

@@ -75,13 +75,29 @@ class SensorPipeline {
   void distrust_turn() noexcept {
     if (state_.angle.tracker.has_angle()) state_.angle.tracker.mark_unknown();
   }
-  // SAVE command: the owner performs the save (within the store's write budget) and returns the
-  // ACK's result: kDone, kFailedStore, or kRefusedBusy beyond the budget.
-  using SaveFunction = CommandResult (*)(void* context, const SensorPipeline& pipeline);
-  void set_save_function(SaveFunction function, void* context) noexcept {
-    save_function_ = function;
-    save_context_ = context;
+  // An authenticated state-changing command that passed its checks takes effect only once its
+  // new freshness is durable. The owner's function posts that write (SAVE: and the store's) to
+  // its writer thread, within the write budget, and says what it did; complete_command() then
+  // runs it. kNoStore: nothing is persisted (a replay without store): the command runs at once,
+  // except SAVE (FAILED_STORE).
+  enum class CommandWrite : std::uint8_t { kPosted, kNoStore, kBusy };
+  using CommandWriteFunction = CommandWrite (*)(void* context, const SensorPipeline& pipeline, std::uint32_t freshness,
+                                                bool save);
+  void set_command_writer(CommandWriteFunction function, void* context) noexcept {
+    command_writer_ = function;
+    command_writer_context_ = context;
   }
+  // The owner's writer finished the in-flight command's write (`durable`: it is on disk): the
+  // command runs (its guards checked again) or fails with FAILED_STORE; its CALIB_ACK into `out`.
+  void complete_command(bool durable, std::int64_t now_ns, OutputBuffer& out) noexcept;
+  [[nodiscard]] bool command_in_flight() const noexcept { return state_.command_in_flight.has_value(); }
+  // The key's authenticator (owned by the gateway; nullptr: no key) and the freshness on disk.
+  void set_authenticator(const protocol::CommandAuthenticator* authenticator) noexcept {
+    authenticator_ = authenticator;
+    state_.commands.set_authenticator(authenticator);
+  }
+  void set_command_freshness(std::uint32_t value) noexcept { state_.commands.set_freshness(value); }
+  [[nodiscard]] std::uint32_t command_freshness() const noexcept { return state_.commands.freshness(); }
 
   // SIGHUP: takes the runtime state of `previous` (the same sensor before the reload) and applies
   // this pipeline's configuration and binding to it; see runtime_state.hpp for what is not carried.
@@ -122,8 +138,12 @@ class SensorPipeline {
   // Online adaptation, turn, rate and the published angle from a checked sample.
   void use_sample(const Sample& sample, std::int64_t now_ns) noexcept;
   void process_command_frame(const protocol::Frame& frame, std::int64_t now_ns, OutputBuffer& out) noexcept;
+  // The guards of a state-changing command (valid angle, shaft rate, EOL set): kDone when it may run.
+  [[nodiscard]] CommandResult check_command(Command command, std::int64_t now_ns) const noexcept;
+  // Checks and runs a command now (its freshness is durable, or nothing is persisted).
   CommandResult execute(Command command, std::int64_t now_ns) noexcept;
-  CommandResult set_zero(std::int64_t now_ns) noexcept;
+  void set_zero() noexcept;
+  void send_ack(const CommandRequest& request, CommandResult result, std::int64_t time_ns, OutputBuffer& out) noexcept;
   void emit_angle(std::int64_t time_ns, std::int64_t now_ns, OutputBuffer& out) noexcept;
   [[gnu::cold]] void emit_angle_without_room(std::int64_t time_ns, std::int64_t now_ns) noexcept;
   bool build_angle(std::int64_t time_ns, std::int64_t now_ns, protocol::Frame& frame) noexcept;
@@ -142,8 +162,9 @@ class SensorPipeline {
   const protocol::BoundMessage* input_ = nullptr;
   const protocol::BoundMessage* command_ = nullptr;
   RuntimeState state_;
-  SaveFunction save_function_ = nullptr;
-  void* save_context_ = nullptr;
+  CommandWriteFunction command_writer_ = nullptr;
+  void* command_writer_context_ = nullptr;
+  const protocol::CommandAuthenticator* authenticator_ = nullptr;
 };
 
 }  // namespace anglegw::gateway

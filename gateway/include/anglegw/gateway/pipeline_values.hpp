@@ -27,6 +27,8 @@ enum class CommandResult : std::uint8_t {
   kFailedStore = 6,
   kRefusedBusy = 7,
   kRefusedE2e = 8,
+  kRefusedAuth = 9,   // MAC wrong, or the freshness not above the last accepted (a replay)
+  kRefusedNoKey = 10, // no [gateway] command_key_file: no state-changing command is accepted
 };
 // BUS_STATE values (the transport's bus state, plus the interface being down).
 enum class BusStateValue : std::uint8_t { kErrorActive = 0, kErrorWarning = 1, kErrorPassive = 2, kBusOff = 3, kInterfaceDown = 4 };
@@ -46,6 +48,8 @@ struct PipelineCounters {
   std::uint64_t input_timeouts = 0;  // input went stale (cyclic mode)
   std::uint64_t commands = 0;
   std::uint64_t commands_refused = 0;
+  std::uint64_t commands_refused_auth = 0;  // REFUSED_AUTH (wrong MAC, replayed or stale freshness)
+  std::uint64_t acks_suppressed = 0;        // REFUSED_AUTH answers left out by the rate limit
   std::uint64_t online_updates = 0;
   std::uint64_t saturated = 0;       // ANGLE beyond its signal's range
   std::uint64_t store_writes = 0;    // of this sensor's store, set by the owner (GW_STATUS page 6)

@@ -14,6 +14,7 @@
 //   - the store paths and the SAVE callback: the Gateway sets them for the new pipelines.
 
 #include <array>
+#include <optional>
 #include <cstdint>
 
 #include "anglegw/gateway/calibration_state.hpp"
@@ -72,6 +73,8 @@ struct RuntimeState {
   PipelineCounters counters;  // e2e and command_e2e unused: counters() takes them from the checkers
   PersistState persist;
   CommandHandler commands;
+  // The authenticated command waiting for its freshness to be durable (one at a time).
+  std::optional<CommandRequest> command_in_flight;
   CalibrationState calibration;
   AngleState angle;
 };

@@ -5,6 +5,10 @@
 // write is retried with back-off (1 s doubling to 5 min; a newer snapshot waits for the retry), and
 // counted. The worker never calls out: its log lines wait in a queue the owner drains on its own
 // thread (take_messages), so no callback runs on two threads.
+//
+// Commands: post_command() queues a sensor's new command freshness (and for SAVE its state); the
+// worker writes the freshness file first, then the store, and publishes the outcome lock-free
+// (command_done / command_ok) and by a write to the owner's eventfd, which wakes its event loop.
 
 #include <atomic>
 #include <chrono>
@@ -30,8 +34,10 @@ class StoreWriter {
     bool error = false;
   };
 
-  // One slot per sensor: its store path and the content it starts from.
-  StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial);
+  // One slot per sensor: its store path and the content it starts from. `done_fd`: an eventfd the
+  // worker writes 1 to after each command write (-1: none).
+  StoreWriter(std::vector<std::filesystem::path> paths, std::vector<calib::SensorCalibration> initial,
+              int done_fd = -1);
   StoreWriter(const StoreWriter&) = delete;
   StoreWriter& operator=(const StoreWriter&) = delete;
   ~StoreWriter();  // tries what is pending once more, then stops
@@ -43,6 +49,20 @@ class StoreWriter {
   // Writes slot `index` now on the caller's thread (the start record, SAVE); true when saved. The
   // mutex is not held during the write.
   bool save_now(std::size_t index, const calib::SensorCalibration& calibration);
+  // Queues slot `index`'s command write: its freshness file ("<store>.freshness") with `freshness`,
+  // then, with `save`, the store with `save` merged (SAVE). Returns its ticket (command_done()).
+  // No I/O on the caller's thread; a write is not retried (the command fails, FAILED_STORE).
+  std::uint64_t post_command(std::size_t index, std::uint32_t freshness, const PersistState* save);
+  // The ticket of slot `index`'s last finished command write and whether all of it was written
+  // (lock-free, for the owner's event loop).
+  [[nodiscard]] std::uint64_t command_done(std::size_t index) const noexcept {
+    return commands_[index].done.load(std::memory_order_acquire);
+  }
+  [[nodiscard]] bool command_ok(std::size_t index) const noexcept { return commands_[index].ok.load(std::memory_order_acquire); }
+  // Blocks until slot `index`'s command writes are all done (a replay, which has no event loop).
+  void wait_for_command(std::size_t index);
+  // Writes made on any thread but the worker (the start records of save_now) since creation.
+  [[nodiscard]] std::uint64_t writes_off_worker() const noexcept { return writes_off_worker_.load(std::memory_order_relaxed); }
   // Tries every pending slot once, back-off or not, and waits for it (a failing store does not
   // make it wait longer).
   void flush();
@@ -75,10 +95,20 @@ class StoreWriter {
     std::uint64_t failures_in_row = 0;
     std::uint64_t failures_unlogged = 0;
     Clock::time_point last_failure_log{};
+    std::filesystem::path freshness_path;
+    bool command_pending = false;  // a command write waits (before any other write of the slot)
+    bool command_save = false;
+    std::uint32_t command_freshness = 0;
+    std::uint64_t command_ticket = 0;
+  };
+  struct CommandOutcome {
+    std::atomic<std::uint64_t> done{0};
+    std::atomic<bool> ok{false};
   };
   void run();
   // Writes slot `index` with the lock released during the I/O; counts the outcome.
-  void write_slot(std::size_t index, std::unique_lock<std::mutex>& lock, bool final_pass);
+  bool write_slot(std::size_t index, std::unique_lock<std::mutex>& lock, bool final_pass);
+  void write_command(std::size_t index, std::unique_lock<std::mutex>& lock);
   static std::optional<std::string> write_file(const std::filesystem::path& path,
                                                const calib::SensorCalibration& content) noexcept;
   void record(std::size_t index, const std::optional<std::string>& error);  // under mutex_
@@ -89,6 +119,11 @@ class StoreWriter {
   std::condition_variable idle_;
   std::vector<Slot> slots_;
   std::vector<std::atomic<std::uint64_t>> counts_;  // writes, failures per slot
+  std::vector<CommandOutcome> commands_;            // per slot
+  std::atomic<std::uint64_t> writes_off_worker_{0};
+  std::thread::id worker_id_;  // set by the worker under mutex_ (record() runs under it)
+  std::uint64_t next_ticket_ = 0;
+  int done_fd_ = -1;
   std::vector<Message> messages_;
   std::atomic<bool> has_messages_{false};
   std::uint64_t messages_dropped_ = 0;

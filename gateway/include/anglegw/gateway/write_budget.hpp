@@ -14,10 +14,14 @@ class WriteBudget {
   static constexpr std::int64_t kMinSpacingNs = 1'000'000'000;
   static constexpr std::int64_t kHourNs = 3'600'000'000'000;
 
+  // Whether one more write at `now_ns` stays within the budget.
+  [[nodiscard]] bool allows(std::int64_t now_ns) const noexcept {
+    if (used_ > 0 && now_ns - last_ns_ < kMinSpacingNs) return false;
+    return used_ < kPerHour || now_ns - times_[next_] >= kHourNs;  // the oldest of the last 30
+  }
   // True, and the write counted, when one more write at `now_ns` stays within the budget.
   bool take(std::int64_t now_ns) noexcept {
-    if (used_ > 0 && now_ns - last_ns_ < kMinSpacingNs) return false;
-    if (used_ == kPerHour && now_ns - times_[next_] < kHourNs) return false;  // the oldest of the last 30
+    if (!allows(now_ns)) return false;
     times_[next_] = now_ns;
     next_ = (next_ + 1) % kPerHour;
     if (used_ < kPerHour) ++used_;

@@ -116,12 +116,15 @@ enum class Role : std::uint8_t {
   // kCalibCmd
   kCommand,          // COMMAND
   kCommandSequence,  // SEQUENCE
+  kCommandFreshness, // FRESHNESS (low bits of the freshness value)
+  kCommandMac,       // MAC (truncated AES-CMAC)
   // kCalibAck
   kAckCommand,   // COMMAND
   kAckSequence,  // SEQUENCE
   kAckResult,    // RESULT
+  kAckFreshness, // FRESHNESS (the last accepted freshness value)
 };
-inline constexpr std::size_t kRoleCount = 48;
+inline constexpr std::size_t kRoleCount = 51;
 
 enum class BindingKind : std::uint8_t {
   kDirect,         // "direct"
