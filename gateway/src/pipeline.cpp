@@ -387,8 +387,9 @@ void SensorPipeline::process_command_frame(const protocol::Frame& frame, std::in
                                           : execute(request.command, now_ns);
   }
   if (result != CommandResult::kDone) ++s.counters.commands_refused;
-  if (result == CommandResult::kRefusedAuth) {
-    ++s.counters.commands_refused_auth;
+  if (result == CommandResult::kRefusedAuth) ++s.counters.commands_refused_auth;
+  // A stranger's frames (bad MAC or E2E) get few answers: a flood is not echoed onto the bus.
+  if (result == CommandResult::kRefusedAuth || result == CommandResult::kRefusedE2e) {
     if (!s.commands.take_auth_refusal_ack(now_ns)) {
       ++s.counters.acks_suppressed;
       return;

@@ -2,7 +2,9 @@
 // The README's exit-code table as runnable cases: for every command and every exit code its row
 // names, the invocations that must end with that code. Placeholders in `args` are files the
 // walker prepares ({log}, {bad_log}, {bench}, {store}, {bad_store}, {dbc}, {bad_dbc}, {bad_toml},
-// {missing}, {no_dir}, {store_dir}, {out}); `vcan` cases need vcan0 and run in the vcan tests.
+// {missing}, {no_dir}, {store_dir}, {out}, {key} (a 0600 command key), {open_key} (the same, 0644),
+// {cli} (the built anglegw: a case may start a gateway in the background first); `vcan` cases
+// need vcan0 and run in the vcan tests.
 
 #include <string>
 #include <string_view>
@@ -82,6 +84,20 @@ inline const std::vector<ExitCodeCase>& exit_code_cases() {
       {"dbc doc", 1, "dbc doc {bad_dbc}", "a syntax error"},
       {"dbc doc", 2, "dbc doc", "no file"},
       {"dbc doc", 3, "dbc doc {missing}", "not there"},
+
+      {"command", 0,
+       "run --iface-in vcan0 --iface-out vcan0 --duration 5 --calib {out}.json --command-key {key} > /dev/null 2>&1 & "
+       "{cli} command --iface vcan0 --key {key} --timeout 4 nop",
+       "a NOP answered DONE by a keyed gateway", true},
+      {"command", 1,
+       "run --iface-in vcan0 --iface-out vcan0 --duration 5 --calib {out}.json > /dev/null 2>&1 & "
+       "{cli} command --iface vcan0 --key {key} --timeout 4 set-zero",
+       "refused (no key, or no valid angle)", true},
+      {"command", 1, "command --iface vcan0 --key {open_key} set-zero", "a world-readable key file"},
+      {"command", 2, "command --iface vcan0 jump", "an unknown command"},
+      {"command", 2, "command --iface vcan0 set-zero", "no --key for an authenticated command"},
+      {"command", 3, "command --iface vcan1 --timeout 0.3 nop", "no CALIB_ACK within the timeout", true},
+      {"command", 3, "command --iface nosuch0 nop", "an interface that does not exist"},
 
       {"monitor", 0, "monitor --iface vcan0 --count 1", "one frame printed", true},
       {"monitor", 2, "monitor --iface an-interface-name-too-long", "an invalid interface name"},

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <cctype>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +21,11 @@
 namespace anglegw::test {
 
 class ExitCodeFiles {
+  static void write_key_file(const std::filesystem::path& path, mode_t mode) {
+    write_text(path, "000102030405060708090a0b0c0d0e0f\n");
+    ::chmod(path.c_str(), mode);
+  }
+
  public:
   ExitCodeFiles() {
     const auto& d = dir_.path();
@@ -41,6 +48,8 @@ class ExitCodeFiles {
     write_text(d / "bad.toml", "[gateway\n");
     write_text(d / "bad.dbc", "VERSION \"\"\n\nBO_ 100 BROKEN: 8 Vector__XXX\n SG_ X : zero|8@1+ (1,0) [0|0] \"\" X\n");
     std::filesystem::create_directories(d / "store-dir");
+    write_key_file(d / "command.key", 0600);
+    write_key_file(d / "open.key", 0644);
   }
 
   [[nodiscard]] bool ready() const { return problem_.empty(); }
@@ -56,6 +65,8 @@ class ExitCodeFiles {
         {"{bad_dbc}", (d / "bad.dbc").string()},      {"{bad_toml}", (d / "bad.toml").string()},
         {"{missing}", (d / "missing.file").string()}, {"{no_dir}", (d / "no-such-dir").string()},
         {"{store_dir}", (d / "store-dir").string()},  {"{out}", (d / ("out-" + std::to_string(index))).string()},
+        {"{key}", (d / "command.key").string()},      {"{open_key}", (d / "open.key").string()},
+        {"{cli}", cli_path().string()},
     };
     std::string text(args);
     for (const auto& [name, value] : names) {

@@ -624,20 +624,22 @@ TEST_F(GatewayVcan, ACommandFloodLosesNoAngleOutAndWritesOffTheFramePath) {
   const Traffic traffic = drive(4.0, 20.0, [&](double t_s, anglegw::protocol::Transport& tx) {
     ++sensor_sent;
     if (t_s < 0.3) return;
-    Frame frame;
-    const auto kind = commands % 4;
-    const auto sequence = static_cast<std::uint8_t>(commands);
-    if (kind == 3 && captured.length != 0) {
-      frame = captured;  // a replay: its E2E counter is old, or resynchronises; its freshness is spent
-    } else {
-      const bool keyed = kind == 0;
-      EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, keyed ? &authenticator.value() : nullptr,
-                                                   keyed ? 4 : 1, sequence, keyed ? ++freshness : 0, frame));
-      sealer.seal(frame.payload());
-      if (kind == 2) frame.data[0] ^= 0x5A;
-      if (keyed && captured.length == 0) captured = frame;
+    for (int burst = 0; burst < 5; ++burst) {  // 5 commands per sensor frame: 1,000/s at UML's 200 Hz
+      Frame frame;
+      const auto kind = commands % 4;
+      const auto sequence = static_cast<std::uint8_t>(commands);
+      if (kind == 3 && captured.length != 0) {
+        frame = captured;  // a replay: its E2E counter is old or resynchronises; its freshness is spent
+      } else {
+        const bool keyed = kind == 0;
+        EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, keyed ? &authenticator.value() : nullptr,
+                                                     keyed ? 4 : 1, sequence, keyed ? ++freshness : 0, frame));
+        sealer.seal(frame.payload());
+        if (kind == 2) frame.data[0] ^= 0x5A;
+        if (keyed && captured.length == 0) captured = frame;
+      }
+      if (tx.send(frame)) ++commands;
     }
-    if (tx.send(frame)) ++commands;
   });
   EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
   const auto stats = last_stats(dir_ / "gateway.out");
@@ -657,15 +659,16 @@ TEST_F(GatewayVcan, ACommandFloodLosesNoAngleOutAndWritesOffTheFramePath) {
               static_cast<unsigned long long>(stats["store_writes"].get<std::uint64_t>()),
               static_cast<unsigned long long>(stats["store_writes_off_writer_thread"].get<std::uint64_t>()),
               static_cast<unsigned long long>(stats["input"]["kernel_dropped"].get<std::uint64_t>()));
-  EXPECT_GT(commands, 2000u);
+  EXPECT_GT(commands, 3000u);
   EXPECT_EQ(angle_out, sensor_sent) << "no ANGLE_OUT lost";
   EXPECT_EQ(stats["input"]["kernel_dropped"].get<std::uint64_t>(), 0u);
   EXPECT_EQ(stats["store_writes_off_writer_thread"].get<std::uint64_t>(), 1u) << "only the start record";
   EXPECT_GE(done, 2u);
   EXPECT_LE(done, 5u) << "accepted commands: at most one a second";
   EXPECT_LE(stats["store_writes"].get<std::uint64_t>(), 2u + 5u) << "start, SAVEs (1/s), clean stop";
-  EXPECT_GT(sensor["commands_refused_auth"].get<std::uint64_t>(), 500u);
-  EXPECT_LE(auth_refusals, 45u) << "REFUSED_AUTH answers: at most 10 a second";
+  EXPECT_GT(sensor["commands_refused_auth"].get<std::uint64_t>(), 600u);
+  EXPECT_GT(sensor["acks_suppressed"].get<std::uint64_t>(), 1000u);
+  EXPECT_LE(auth_refusals, 45u) << "REFUSED_AUTH and REFUSED_E2E answers: at most 10 a second together";
   EXPECT_EQ(read_text(fs::path(store().string() + ".freshness")).empty(), false);
 }
 

@@ -6,7 +6,12 @@
 
 #include <cstdio>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include "anglegw/calib/store.hpp"
+#include "anglegw/gateway/command_key.hpp"
+#include "anglegw/gateway/freshness_file.hpp"
 #include "anglegw/gateway/pipeline.hpp"
 #include "gateway_harness.hpp"
 
@@ -35,10 +40,10 @@ sim::SimulatorConfig motion(sim::MotionKind kind, double start_deg, double speed
 }
 
 struct Bench {
-  explicit Bench(const sim::SimulatorConfig& sim_config)
+  explicit Bench(const sim::SimulatorConfig& sim_config, bool with_key = true)
       : simulator(make_simulator(sim_config)),
         stored(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})).has_value()),
-        harness(config()) {}
+        harness(config(), true, with_key) {}
   config::GatewayConfig config() const {
     config::GatewayConfig c;
     c.calib_path = (dir.path() / "calib.json").string();
@@ -135,6 +140,144 @@ TEST(CommandAuth, SaveIsNotWrittenOnTheFrameThread) {
   auto stored = calib::load_calibration(bench.dir.path() / "calib.json");
   ASSERT_TRUE(stored) << stored.error().message;
   EXPECT_NEAR(stored->calibration.angle_deg, -63.0, 0.1);
+}
+
+TEST(CommandAuth, ANopTeachesTheFreshnessAndNeedsNoMac) {
+  Bench bench(motion(sim::MotionKind::kStandstill, 12.0, 0.0, 2.0, 45));
+  ASSERT_TRUE(bench.stored && bench.harness.ok());
+  GatewayHarness& h = bench.harness;
+  bench.run_until(0.3);
+  h.feed(h.command(1, 0, 1, bench.last_ns + 100'000, false, /*authenticate=*/false));
+  h.feed(h.command(1, kSetZero, 2, bench.last_ns + 200'000));
+  bench.run_until(1.5);
+  h.feed(h.command(1, 0, 3, bench.last_ns + 100'000, false, false));
+  ASSERT_EQ(h.acks[0].size(), 3u);
+  EXPECT_EQ(h.acks[0][0].result, kDone);
+  EXPECT_EQ(h.acks[0][0].freshness, 0) << "a new gateway: nothing accepted yet";
+  EXPECT_EQ(h.acks[0][1].result, kDone);
+  EXPECT_EQ(h.acks[0][1].freshness, 1);
+  EXPECT_EQ(h.acks[0][2].freshness, 1) << "NOP changes nothing";
+  EXPECT_EQ(load_freshness(bench.dir.path() / "calib.json.freshness").value_or(99), 1u);
+}
+
+TEST(CommandAuth, WithoutAKeyEveryStateChangingCommandIsRefused) {
+  Bench bench(motion(sim::MotionKind::kStandstill, 12.0, 0.0, 1.0, 46), /*with_key=*/false);
+  ASSERT_TRUE(bench.stored && bench.harness.ok());
+  GatewayHarness& h = bench.harness;
+  bench.run_until(0.3);
+  for (int command : {kSetZero, kClearZero, kResetOnline, kSave, 0}) {
+    h.feed(h.command(1, command, command, bench.last_ns + 100'000 * (command + 1)));
+  }
+  ASSERT_EQ(h.acks[0].size(), 5u);
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(h.acks[0][i].result, static_cast<int>(CommandResult::kRefusedNoKey));
+  EXPECT_EQ(h.acks[0][4].result, kDone) << "NOP";
+  EXPECT_EQ(h.gateway().pipelines()[0].persist_state().zero_offset_deg, 0.0);
+}
+
+TEST(CommandAuth, DisabledCommandsAreRefusedEvenWithAValidMac) {
+  test::TempDir dir;
+  auto simulator = make_simulator(motion(sim::MotionKind::kStandstill, 12.0, 0.0, 1.0, 47));
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  config::GatewayConfig config;
+  config.calib_path = (dir.path() / "calib.json").string();
+  config.sensors[0].commands_enabled = false;
+  GatewayHarness h(config);
+  ASSERT_TRUE(h.ok());
+  sim::SimFrame frame;
+  while (simulator.next(frame)) h.feed(frame.frame, frame.angle_deg);
+  for (int command : {0, kSetZero, kSave}) h.feed(h.command(1, command, command, frame.frame.timestamp_ns + 1000 * (command + 1)));
+  ASSERT_EQ(h.acks[0].size(), 3u);
+  for (const auto& ack : h.acks[0]) EXPECT_EQ(ack.result, static_cast<int>(CommandResult::kRefusedDisabled));
+}
+
+TEST(CommandAuth, TheFreshnessSurvivesARestartSoAnOldFrameStaysRefused) {
+  test::TempDir dir;
+  auto simulator = make_simulator(motion(sim::MotionKind::kStandstill, 30.0, 0.0, 1.0, 48));
+  ASSERT_TRUE(calib::save_calibration(dir.path() / "calib.json", test::truth_calibration(simulator, {25.0})));
+  config::GatewayConfig config;
+  config.calib_path = (dir.path() / "calib.json").string();
+  const auto key = test::write_key_file(dir.path() / "command.key");
+  config.command_key_file = key.string();
+  protocol::Frame captured;
+  {
+    GatewayHarness h(config);
+    ASSERT_TRUE(h.ok());
+    sim::SimFrame frame;
+    while (simulator.next(frame)) h.feed(frame.frame, frame.angle_deg);
+    captured = h.command(1, kClearZero, 5, frame.frame.timestamp_ns + 1000);
+    h.feed(captured);
+    ASSERT_EQ(h.acks[0].size(), 1u);
+    EXPECT_EQ(h.acks[0][0].result, kDone);
+  }
+  auto again = make_simulator(motion(sim::MotionKind::kStandstill, 30.0, 0.0, 0.5, 49));
+  GatewayHarness h(config);
+  ASSERT_TRUE(h.ok());
+  EXPECT_EQ(h.gateway().pipelines()[0].command_freshness(), 1u) << "read from calib.json.freshness";
+  sim::SimFrame frame;
+  while (again.next(frame)) h.feed(frame.frame, frame.angle_deg);
+  captured.timestamp_ns = frame.frame.timestamp_ns + 1000;
+  h.feed(captured);
+  ASSERT_EQ(h.acks[0].size(), 1u);
+  EXPECT_EQ(h.acks[0][0].result, static_cast<int>(CommandResult::kRefusedAuth));
+}
+
+TEST(CommandKey, ModeOwnerAndContentAreChecked) {
+  test::TempDir dir;
+  const auto good = test::write_key_file(dir.path() / "good.key");
+  ASSERT_TRUE(load_command_key(good)) << "0600";
+  EXPECT_TRUE(load_command_key(test::write_key_file(dir.path() / "group.key", test::kTestKeyHex, 0640))) << "0640";
+  const struct {
+    const char* name;
+    mode_t mode;
+    const char* why;
+  } unsafe[] = {{"world-readable.key", 0644, "world-readable"},
+                {"group-writable.key", 0660, "group-writable"},
+                {"world-writable.key", 0602, "world-writable"}};
+  for (const auto& c : unsafe) {
+    const auto loaded = load_command_key(test::write_key_file(dir.path() / c.name, test::kTestKeyHex, c.mode));
+    ASSERT_FALSE(loaded) << c.name;
+    EXPECT_EQ(loaded.error().kind, ErrorKind::kBadData);
+    EXPECT_NE(loaded.error().message.find(c.why), std::string::npos) << loaded.error().message;
+  }
+  const auto short_key = load_command_key(test::write_key_file(dir.path() / "short.key", "2b7e1516zz"));
+  ASSERT_FALSE(short_key);
+  EXPECT_NE(short_key.error().message.find("short.key:1:9: expected the 128-bit key"), std::string::npos)
+      << short_key.error().message;
+  EXPECT_FALSE(load_command_key(test::write_key_file(dir.path() / "two.key", std::string(test::kTestKeyHex) + "\nmore")));
+  if (::geteuid() == 0) {  // CI runs as root: a key owned by another user is refused
+    const auto foreign = test::write_key_file(dir.path() / "foreign.key");
+    ASSERT_EQ(::chown(foreign.c_str(), 12345, 12345), 0);
+    const auto loaded = load_command_key(foreign);
+    ASSERT_FALSE(loaded);
+    EXPECT_NE(loaded.error().message.find("owned by uid 12345"), std::string::npos) << loaded.error().message;
+  }
+  const auto missing = load_command_key(dir.path() / "missing.key");
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().kind, ErrorKind::kIo);
+  const auto directory = load_command_key(dir.path());
+  ASSERT_FALSE(directory);
+  EXPECT_EQ(directory.error().kind, ErrorKind::kBadData);
+  // The gateway refuses to start on an unsafe key.
+  config::GatewayConfig config;
+  config.calib_path = (dir.path() / "calib.json").string();
+  config.command_key_file = (dir.path() / "world-readable.key").string();
+  auto gateway = Gateway::create(config, [](const std::string&, bool) {});
+  ASSERT_FALSE(gateway);
+  EXPECT_NE(gateway.error().message.find("world-readable"), std::string::npos) << gateway.error().message;
+}
+
+TEST(CommandKey, AMalformedFreshnessFileRefusesTheStart) {
+  test::TempDir dir;
+  test::write_text(dir.path() / "calib.json.freshness", "12x\n");
+  const auto loaded = load_freshness(dir.path() / "calib.json.freshness");
+  ASSERT_FALSE(loaded);
+  EXPECT_NE(loaded.error().message.find("calib.json.freshness:1:3:"), std::string::npos) << loaded.error().message;
+  config::GatewayConfig config;
+  config.calib_path = (dir.path() / "calib.json").string();
+  EXPECT_FALSE(Gateway::create(config, [](const std::string&, bool) {}));
+  test::write_text(dir.path() / "calib.json.freshness", "16777216\n");
+  EXPECT_FALSE(load_freshness(dir.path() / "calib.json.freshness")) << "beyond 24 bits";
+  EXPECT_EQ(load_freshness(dir.path() / "none.freshness").value_or(99), 0u) << "no file: a new gateway";
 }
 
 }  // namespace

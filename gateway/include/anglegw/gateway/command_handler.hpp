@@ -27,7 +27,8 @@ struct CommandRequest {
 
 class CommandHandler {
  public:
-  // REFUSED_AUTH answers: at most one per this interval (a flood of forgeries gets few answers).
+  // REFUSED_AUTH and REFUSED_E2E answers: at most one per this interval (a flood of forgeries gets
+  // few answers; every refusal is counted).
   static constexpr std::int64_t kAuthRefusalAckSpacingNs = 100'000'000;
 
   CommandHandler() = default;
@@ -43,7 +44,7 @@ class CommandHandler {
   // false when the slot is unbound.
   bool ack(const protocol::ResolvedRoles& roles, const CommandRequest& request, CommandResult result,
            protocol::Frame& frame) const noexcept;
-  // Whether a REFUSED_AUTH answer may go out at `now_ns` (and takes the slot if so).
+  // Whether a REFUSED_AUTH or REFUSED_E2E answer may go out at `now_ns` (and takes the slot if so).
   bool take_auth_refusal_ack(std::int64_t now_ns) noexcept;
 
   [[nodiscard]] const protocol::E2eChecker& checker() const noexcept { return checker_; }

@@ -49,7 +49,7 @@ struct PipelineCounters {
   std::uint64_t commands = 0;
   std::uint64_t commands_refused = 0;
   std::uint64_t commands_refused_auth = 0;  // REFUSED_AUTH (wrong MAC, replayed or stale freshness)
-  std::uint64_t acks_suppressed = 0;        // REFUSED_AUTH answers left out by the rate limit
+  std::uint64_t acks_suppressed = 0;        // REFUSED_AUTH/REFUSED_E2E answers left out (rate limit)
   std::uint64_t online_updates = 0;
   std::uint64_t saturated = 0;       // ANGLE beyond its signal's range
   std::uint64_t store_writes = 0;    // of this sensor's store, set by the owner (GW_STATUS page 6)
