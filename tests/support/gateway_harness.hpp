@@ -61,6 +61,20 @@ inline std::filesystem::path write_key_file(const std::filesystem::path& path, c
   return path;
 }
 
+// The tester's authenticator for kTestKeyHex.
+inline protocol::CommandAuthenticator test_authenticator() {
+  auto created = protocol::CommandAuthenticator::create(*protocol::parse_command_key(kTestKeyHex));
+  EXPECT_TRUE(created);
+  return std::move(created.value());
+}
+
+// COMMAND and RESULT values as the harness's frames carry them.
+inline constexpr int kSetZero = static_cast<int>(gateway::Command::kSetZero);
+inline constexpr int kClearZero = static_cast<int>(gateway::Command::kClearZero);
+inline constexpr int kResetOnline = static_cast<int>(gateway::Command::kResetOnline);
+inline constexpr int kSave = static_cast<int>(gateway::Command::kSave);
+inline constexpr int kDone = static_cast<int>(gateway::CommandResult::kDone);
+
 class GatewayHarness {
  public:
   // `with_key`: a configuration without command_key_file gets the test key (commands work as a
@@ -70,9 +84,7 @@ class GatewayHarness {
     if (with_key && config_.command_key_file.empty()) {
       config_.command_key_file = write_key_file(key_dir_.path() / "command.key").string();
     }
-    auto authenticator = protocol::CommandAuthenticator::create(*protocol::parse_command_key(kTestKeyHex));
-    EXPECT_TRUE(authenticator);
-    authenticator_ = std::make_unique<protocol::CommandAuthenticator>(std::move(authenticator.value()));
+    authenticator_ = std::make_unique<protocol::CommandAuthenticator>(test_authenticator());
     auto dbc = dbc::load_dbc("", false);
     EXPECT_TRUE(dbc) << (dbc ? "" : dbc.error().message);
     dbc_ = std::move(dbc.value());

@@ -254,8 +254,9 @@ class GatewayVcan : public anglegw::test::VcanTest {
 
   // Starts `anglegw run --iface-in vcan0 --iface-out vcan1 --calib STORE --stats 0.5 ...` and waits
   // until its event loop runs.
-  std::unique_ptr<Process> start_gateway(const std::vector<std::string>& extra = {}, bool stats_flag = true) {
-    std::vector<std::string> argv{cli(), "run", "--iface-in", "vcan0", "--iface-out", "vcan1", "--calib",
+  std::unique_ptr<Process> start_gateway(const std::vector<std::string>& extra = {}, bool stats_flag = true,
+                                         const std::string& iface_out = "vcan1") {
+    std::vector<std::string> argv{cli(), "run", "--iface-in", "vcan0", "--iface-out", iface_out, "--calib",
                                   store().string()};
     if (stats_flag) argv.insert(argv.end(), {"--stats", "0.5"});
     argv.insert(argv.end(), extra.begin(), extra.end());
@@ -265,6 +266,14 @@ class GatewayVcan : public anglegw::test::VcanTest {
         std::chrono::milliseconds(15000));
     EXPECT_TRUE(up && gateway->running()) << "the gateway did not start:\n" << read_text(dir_ / "gateway.err");
     return gateway;
+  }
+  // A gateway with the harness's command key (dir_/command.key) on a store calibrated with the
+  // default simulator's truth.
+  std::unique_ptr<Process> start_keyed_gateway(const std::string& iface_out = "vcan1") {
+    auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
+    EXPECT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
+    return start_gateway({"--command-key", anglegw::test::write_key_file(dir_ / "command.key").string()}, true,
+                         iface_out);
   }
   // `anglegw simulate --iface vcan0 --rate 200 --truth truth.csv ARGS` in real time.
   int simulate(const std::string& args) {
@@ -549,18 +558,13 @@ std::size_t count_id(const std::vector<Frame>& frames, std::uint32_t id) {
 }
 
 TEST_F(GatewayVcan, CommandsOverVcanAreAcknowledgedAndEffective) {
-  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
-  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   Codec codec;
-  const fs::path key = anglegw::test::write_key_file(dir_ / "command.key");
-  auto gateway = start_gateway({"--command-key", key.string()});
-  auto authenticator = anglegw::protocol::CommandAuthenticator::create(
-      *anglegw::protocol::parse_command_key(anglegw::test::kTestKeyHex));
-  ASSERT_TRUE(authenticator);
+  auto gateway = start_keyed_gateway();
+  const auto authenticator = anglegw::test::test_authenticator();
   anglegw::protocol::E2eSealer sealer(codec.roles->message(MessageSlot::kCalibCmd)->e2e);
   auto command = [&](int value, int sequence, std::uint32_t freshness, bool corrupt) {
     Frame frame;
-    EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, &authenticator.value(), static_cast<std::uint8_t>(value),
+    EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, &authenticator, static_cast<std::uint8_t>(value),
                                                  static_cast<std::uint8_t>(sequence), freshness, frame));
     sealer.seal(frame.payload());
     if (corrupt) frame.data[0] ^= 0x5A;
@@ -609,14 +613,9 @@ TEST_F(GatewayVcan, ACommandFloodLosesNoAngleOutAndWritesOffTheFramePath) {
   // 72 % of ANGLE_OUT. Here every sensor frame (1 kHz) is followed by a command at bus rate: fresh
   // SAVEs (authenticated, mostly beyond the write budget: REFUSED_BUSY), forgeries without the
   // key, replays of an accepted frame, and corrupted CRCs.
-  auto simulator = anglegw::test::make_simulator(anglegw::sim::SimulatorConfig{});
-  ASSERT_TRUE(anglegw::calib::save_calibration(store(), anglegw::test::truth_calibration(simulator, {25.0})));
   Codec codec;
-  const fs::path key = anglegw::test::write_key_file(dir_ / "command.key");
-  auto gateway = start_gateway({"--command-key", key.string()});
-  auto authenticator = anglegw::protocol::CommandAuthenticator::create(
-      *anglegw::protocol::parse_command_key(anglegw::test::kTestKeyHex));
-  ASSERT_TRUE(authenticator);
+  auto gateway = start_keyed_gateway();
+  const auto authenticator = anglegw::test::test_authenticator();
   anglegw::protocol::E2eSealer sealer(codec.roles->message(MessageSlot::kCalibCmd)->e2e);
   std::uint32_t freshness = 0;
   Frame captured;
@@ -632,7 +631,7 @@ TEST_F(GatewayVcan, ACommandFloodLosesNoAngleOutAndWritesOffTheFramePath) {
         frame = captured;  // a replay: its E2E counter is old or resynchronises; its freshness is spent
       } else {
         const bool keyed = kind == 0;
-        EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, keyed ? &authenticator.value() : nullptr,
+        EXPECT_TRUE(anglegw::protocol::write_command(*codec.roles, keyed ? &authenticator : nullptr,
                                                      keyed ? 4 : 1, sequence, keyed ? ++freshness : 0, frame));
         sealer.seal(frame.payload());
         if (kind == 2) frame.data[0] ^= 0x5A;
@@ -670,6 +669,29 @@ TEST_F(GatewayVcan, ACommandFloodLosesNoAngleOutAndWritesOffTheFramePath) {
   EXPECT_GT(sensor["acks_suppressed"].get<std::uint64_t>(), 1000u);
   EXPECT_LE(auth_refusals, 45u) << "REFUSED_AUTH and REFUSED_E2E answers: at most 10 a second together";
   EXPECT_EQ(read_text(fs::path(store().string() + ".freshness")).empty(), false);
+}
+
+TEST_F(GatewayVcan, AnglegwCommandAndThePythonExampleAreAnswered) {
+  // `anglegw command` and docs/examples/anglegw_command.py against a running gateway: each learns
+  // the freshness with a NOP and sends an authenticated SAVE; SET_ZERO without sensor frames is
+  // refused (exit 1).
+  auto gateway = start_keyed_gateway("vcan0");
+  const fs::path key = dir_ / "command.key";
+  std::string out;
+  EXPECT_EQ(shell(cli() + " command --iface vcan0 --key " + key.string() + " --timeout 5 --json save", &out), 0) << out;
+  const auto j = nlohmann::json::parse(out, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << out;
+  EXPECT_EQ(j["result"], "DONE");
+  EXPECT_EQ(j["freshness"], 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // the write budget: one a second
+  const std::string python = "python3 " + (anglegw::test::source_dir() / "docs" / "examples" / "anglegw_command.py").string();
+  EXPECT_EQ(shell(python + " --iface vcan0 --key " + key.string() + " --timeout 5 save", &out), 0) << out;
+  EXPECT_EQ(out, "DONE freshness 2\n");
+  EXPECT_EQ(shell(cli() + " command --iface vcan0 --key " + key.string() + " --timeout 5 set-zero", &out), 1) << out;
+  EXPECT_NE(out.find("REFUSED_NO_VALID_ANGLE"), std::string::npos) << out;
+  EXPECT_EQ(gateway->stop(SIGTERM), 0) << read_text(dir_ / "gateway.err");
+  // The refused SET_ZERO consumed freshness 3 in memory; the file is written by accepted commands.
+  EXPECT_EQ(read_text(fs::path(store().string() + ".freshness")), "2\n");
 }
 
 TEST_F(GatewayVcan, InterfaceDownAndUpTheGatewayResumes) {

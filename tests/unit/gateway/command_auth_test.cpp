@@ -21,11 +21,11 @@ namespace {
 using test::GatewayHarness;
 using test::make_simulator;
 
-constexpr int kSetZero = static_cast<int>(Command::kSetZero);
-constexpr int kClearZero = static_cast<int>(Command::kClearZero);
-constexpr int kResetOnline = static_cast<int>(Command::kResetOnline);
-constexpr int kSave = static_cast<int>(Command::kSave);
-constexpr int kDone = static_cast<int>(CommandResult::kDone);
+using test::kClearZero;
+using test::kDone;
+using test::kResetOnline;
+using test::kSave;
+using test::kSetZero;
 
 sim::SimulatorConfig motion(sim::MotionKind kind, double start_deg, double speed_deg_s, double duration_s,
                             std::uint64_t seed) {
