@@ -24,6 +24,7 @@
 #include "anglegw/calib/store.hpp"
 #include "anglegw/gateway/gateway.hpp"
 #include "anglegw/gateway/pipeline.hpp"
+#include "anglegw/protocol/command_frame.hpp"
 #include "anglegw/protocol/roles.hpp"
 
 namespace {
@@ -162,6 +163,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   auto created = gateway::SensorPipeline::create(sensor, roles, stored);
   if (!created) return 0;  // a refused store is reported at start-up, not run
   gateway::SensorPipeline& pipeline = created.value();
+  // Keyed, so commands reach their guards and effects (no command writer: they run at once).
+  static const protocol::CommandAuthenticator authenticator =
+      protocol::CommandAuthenticator::create(protocol::CommandKey{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16})
+          .value();
+  pipeline.set_authenticator(&authenticator);
 
   protocol::E2eSealer sensor_sealer(roles.message(protocol::MessageSlot::kSensorRaw)->e2e);
   protocol::E2eSealer command_sealer(roles.message(protocol::MessageSlot::kCalibCmd)->e2e);
@@ -180,10 +186,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       check_outputs(f, out);
     }
     protocol::Frame frame;
-    if (kind == 6) {  // CALIB_CMD: command and sequence from the record, a valid seal unless bit 7
-      roles.prepare(protocol::MessageSlot::kCalibCmd, frame);
-      roles.write(protocol::Role::kCommand, static_cast<double>(extra & 7), frame.payload());
-      roles.write(protocol::Role::kCommandSequence, static_cast<double>(r[3]), frame.payload());
+    if (kind == 6) {  // CALIB_CMD: command and sequence from the record, a valid seal unless bit 7,
+                      // the next freshness and a valid MAC unless bit 6 (then the record's freshness)
+      const std::uint32_t freshness = (extra & 0x40) ? r[4] : pipeline.command_freshness() + 1;
+      if (!protocol::write_command(roles, &authenticator, static_cast<std::uint8_t>(extra & 7), r[3], freshness, frame)) {
+        __builtin_trap();
+      }
+      if (extra & 0x40) frame.data[5] ^= r[5];
       command_sealer.seal(frame.payload());
       if (extra & 0x80) frame.data[0] ^= 0x01;
     } else if (kind == 7) {  // raw bytes under the sensor's id (length from the record)

@@ -684,7 +684,8 @@ TEST_F(GatewayVcan, AnglegwCommandAndThePythonExampleAreAnswered) {
   EXPECT_EQ(j["result"], "DONE");
   EXPECT_EQ(j["freshness"], 1);
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // the write budget: one a second
-  const std::string python = "python3 " + (anglegw::test::source_dir() / "docs" / "examples" / "anglegw_command.py").string();
+  const std::string python = "/usr/bin/python3 " +  // Debian's, with python3-can (not a pyenv shim)
+                              (anglegw::test::source_dir() / "docs" / "examples" / "anglegw_command.py").string();
   EXPECT_EQ(shell(python + " --iface vcan0 --key " + key.string() + " --timeout 5 save", &out), 0) << out;
   EXPECT_EQ(out, "DONE freshness 2\n");
   EXPECT_EQ(shell(cli() + " command --iface vcan0 --key " + key.string() + " --timeout 5 set-zero", &out), 1) << out;

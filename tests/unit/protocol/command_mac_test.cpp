@@ -131,7 +131,7 @@ TEST(CommandMac, EqualsThePythonExampleOnRandomCommands) {
     const std::uint32_t freshness = random() % (kFreshnessMax + 1);
     const char* names[] = {"nop", "set-zero", "clear-zero", "reset-online", "save"};
     std::string printed;
-    const int rc = test::shell("python3 " + (test::source_dir() / "docs" / "examples" / "anglegw_command.py").string() +
+    const int rc = test::shell("/usr/bin/python3 " + (test::source_dir() / "docs" / "examples" / "anglegw_command.py").string() +
                                    " --print-frame --key-hex " + key_hex + " --sensor " + std::to_string(sensor) +
                                    " --sequence " + std::to_string(sequence) + " --freshness " +
                                    std::to_string(freshness) + " " + names[command],
