@@ -10,6 +10,11 @@
 #
 #   bench/live_bench.sh [BUILD_DIR (build/h-bench)]        # re-executes itself inside UML when
 #   STEP_S=10 RATES="250 500 ..." bench/live_bench.sh       # vcan0/vcan1 are missing
+#   SUBJECTS=commands bench/live_bench.sh                   # CALIB_CMD -> CALIB_ACK latency only
+#
+# The "commands" subject (last, not rate-stepped): `anglegw command` against a keyed gateway with a
+# store; NOP answers (the frame path) and SAVE answers (after the writer thread wrote the freshness
+# file and the store, fsync'd: the ACK waits for the disk, the frame path does not).
 set -uo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$here/build/h-bench}
@@ -19,7 +24,7 @@ if ! ip link show vcan1 >/dev/null 2>&1; then
 fi
 step_s=${STEP_S:-10}
 rates=${RATES:-"250 500 750 1000 1250 1500 1750 2000 2500 3000 4000"}
-subjects=${SUBJECTS:-"forwarder gateway cangw"}
+subjects=${SUBJECTS:-"forwarder gateway cangw commands"}
 anglegw=$build/bin/anglegw
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -48,9 +53,34 @@ cpu_seconds() {
 
 # Rates outer, subjects inner: the subjects take turns at each rate, so a slow phase of the host
 # (UML shares it) falls on all of them alike. A subject leaves at its first lossy step.
+# CALIB_CMD (0x6C0 on vcan0) -> CALIB_ACK (0x6C8 on vcan1), one ack per command frame, in order.
+command_latency() {
+  umask 077; openssl rand -hex 16 > "$tmp/command.key"; umask 022
+  "$anglegw" run --iface-in vcan0 --iface-out vcan1 --calib "$tmp/commands.json" --command-key "$tmp/command.key" \
+    --log-level warn > "$tmp/subject.out" 2>&1 &
+  local gateway=$!
+  sleep 1
+  for what in nop save; do
+    local count=20; [ $what = save ] && count=8
+    "$build/bench/latency_probe" --in vcan0 --out vcan1 --in-id 0x6C0 --out-id 0x6C8 \
+      --duration $(( count * 2 + 3 )) > "$tmp/probe.out" &
+    local probe=$!
+    sleep 0.5
+    for _ in $(seq 1 $count); do
+      "$anglegw" command --iface-out vcan0 --iface-in vcan1 --key "$tmp/command.key" --timeout 2 $what > /dev/null
+      sleep 1.1  # accepted commands: at most one a second
+    done
+    wait $probe
+    # A SAVE run pairs each command's NOP and its SAVE: max is the SAVE's (the write), p50 the NOP's.
+    echo "RESULT commands $what x$count: $(cat "$tmp/probe.out")"
+  done
+  kill -TERM $gateway; wait $gateway 2>/dev/null
+}
+
 declare -A best best_line done_with
 for rate in $rates; do
   for subject in $subjects; do
+    [ "$subject" = commands ] && continue
     [ -n "${done_with[$subject]:-}" ] && continue
     out_id=0xA0; [ "$subject" = gateway ] && out_id=0xB0
     start_subject "$subject"
@@ -75,5 +105,6 @@ for rate in $rates; do
   done
 done
 for subject in $subjects; do
+  [ "$subject" = commands ] && { command_latency; continue; }
   echo "RESULT $subject lossless_rate=${best[$subject]:-0} ${best_line[$subject]:-}"
 done

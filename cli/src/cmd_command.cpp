@@ -57,7 +57,10 @@ struct Ack {
 class Tester {
  public:
   Tester(const protocol::ResolvedRoles& roles, protocol::Transport& in, protocol::Transport& out)
-      : roles_(roles), in_(in), out_(out), sealer_(roles.message(protocol::MessageSlot::kCalibCmd)->e2e) {}
+      : roles_(roles), in_(in), out_(out), sealer_(roles.message(protocol::MessageSlot::kCalibCmd)->e2e) {
+    // Not 0 every time: consecutive one-shot testers would repeat each other's first counter.
+    sealer_.set_next_counter(static_cast<std::uint8_t>(::getpid() & 0x0F));
+  }
 
   // Sends `frame` (resent every `resend_ms` when > 0) until an ack echoing command and sequence
   // arrives or `deadline` passes.
@@ -183,7 +186,11 @@ Outcome run_command(CommandFlags flags) {
   const auto sequence = static_cast<std::uint8_t>(::getpid() & 0xFF);
   protocol::Frame nop;
   if (!protocol::write_command(*roles, nullptr, 0, sequence, 0, nop)) throw CliError(Error::bad_data("command: CALIB_CMD"));
+  // A one-shot tester's E2E counter cannot follow the last tester's: its first frame may be
+  // refused (REFUSED_E2E: a repeated counter), which brings the gateway's checker in step; the
+  // next NOP then passes.
   std::optional<Ack> ack = tester.exchange(nop, deadline, kNopResendMs);
+  while (ack && ack->result == static_cast<int>(CommandResult::kRefusedE2e)) ack = tester.exchange(nop, deadline, kNopResendMs);
   if (ack && command != Command::kNop && ack->result == static_cast<int>(CommandResult::kDone)) {
     protocol::Frame frame;
     const auto value = static_cast<std::uint8_t>(command);

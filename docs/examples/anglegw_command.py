@@ -10,6 +10,7 @@ freshness + 1 and its MAC, and the CALIB_ACK says what happened. Layout: docs/pr
     python3 docs/examples/anglegw_command.py --print-frame --key-hex 2b7e...3c --freshness 1 set-zero
 """
 import argparse
+import os
 import sys
 
 from cryptography.hazmat.primitives.ciphers import algorithms
@@ -85,13 +86,20 @@ def main() -> int:
         print(command_frame(key, args.sensor, command, args.sequence, args.freshness, 0).hex().upper())
         return 0
     import can
+    counter = os.getpid() & 0x0F  # not 0 every time: the last tester's counter may be 0 too
     with can.Bus(interface="socketcan", channel=args.iface) as bus:
-        learned = exchange(bus, args.sensor, command_frame(key, args.sensor, 0, args.sequence, 0, 0), args.timeout)
+        learned = None
+        for _ in range(3):  # a first frame refused REFUSED_E2E (a repeated counter) brings the gateway in step
+            learned = exchange(bus, args.sensor, command_frame(key, args.sensor, 0, args.sequence, 0, counter),
+                               args.timeout)
+            counter = (counter + 1) & 0x0F
+            if learned is None or learned[0] != RESULTS.index("REFUSED_E2E"):
+                break
         if learned is None:
             print("no CALIB_ACK within the timeout", file=sys.stderr)
             return 3
         answer = exchange(bus, args.sensor, command_frame(key, args.sensor, command, (args.sequence + 1) & 0xFF,
-                                                          learned[1] + 1, 1), args.timeout)
+                                                          learned[1] + 1, counter), args.timeout)
     if answer is None:
         print("no CALIB_ACK within the timeout", file=sys.stderr)
         return 3
