@@ -28,6 +28,8 @@ inline const std::vector<ExitCodeCase>& exit_code_cases() {
       {"run", 1, "run --replay {log} --output {out} --calib {bad_store}", "a malformed store"},
       {"run", 1, "run --config {bad_toml} --replay {log} --output {out}", "a malformed config"},
       {"run", 1, "run --dbc {bad_dbc} --replay {log} --output {out} --calib {missing}", "a malformed DBC"},
+      {"run", 1, "run --replay {log} --output {out} --calib {missing} --command-key {open_key}",
+       "a world-readable command key"},
       {"run", 2, "run --mode sideways", "a bad flag value"},
       {"run", 2, "run --no-such-flag", "an unknown flag"},
       {"run", 3, "run --dbc {missing} --replay {log} --output {out} --calib {missing}", "a DBC that is not there"},
