@@ -221,6 +221,25 @@ TEST(CommandAuth, TheFreshnessSurvivesARestartSoAnOldFrameStaysRefused) {
   EXPECT_EQ(h.acks[0][0].result, static_cast<int>(CommandResult::kRefusedAuth));
 }
 
+TEST(CommandAuth, ACommandInFlightDuringAReloadIsAnsweredAfterIt) {
+  Bench bench(motion(sim::MotionKind::kStandstill, 25.0, 0.0, 1.0, 50));
+  ASSERT_TRUE(bench.stored && bench.harness.ok());
+  GatewayHarness& h = bench.harness;
+  bench.run_until(0.5);
+  OutputBuffer out;
+  h.gateway().process(h.command(1, kSetZero, 4, bench.last_ns + 100'000), out);
+  ASSERT_TRUE(h.gateway().commands_in_flight());
+  ASSERT_TRUE(h.gateway().reload(h.keyed(bench.config())));
+  out.clear();
+  h.gateway().answer_commands(bench.last_ns + 200'000, out);
+  EXPECT_FALSE(h.gateway().commands_in_flight());
+  const auto* ack = h.roles(1).message(protocol::MessageSlot::kCalibAck);
+  ASSERT_GE(out.count, 1u);
+  EXPECT_EQ(out.frames[0].id, ack->id);
+  EXPECT_EQ(h.roles(1).read(protocol::Role::kAckResult, out.frames[0].payload()).value_or(-1), kDone);
+  EXPECT_NEAR(h.gateway().pipelines()[0].persist_state().zero_offset_deg, 25.0, 0.1) << "SET_ZERO took effect";
+}
+
 TEST(CommandKey, ModeOwnerAndContentAreChecked) {
   test::TempDir dir;
   const auto good = test::write_key_file(dir.path() / "good.key");
