@@ -67,7 +67,13 @@ set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser, iproute2")
+# dpkg-shlibdeps adds the libraries; the Python package needs Debian's interpreter and numpy.
+if(ANGLEGW_PYTHON)
+  set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser, iproute2, python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
+  set(CPACK_DEBIAN_PACKAGE_SUGGESTS "python3-pandas, python3-distributed")
+else()
+  set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser, iproute2")
+endif()
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "CAN-bus gateway for Hall-effect angle sensors")
 set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "anglegw reads the raw x/y channels of a Hall-effect angle sensor (such as
@@ -77,7 +83,8 @@ the angle and republishes calibrated angle frames defined in a DBC file.
 
 The package holds the gateway service (systemd, Type=notify, watchdog), its
 default configuration in /etc/anglegw, the DBC toolkit, the sensor
-simulator, the EOL calibration and report commands, and man pages.")
+simulator, the EOL calibration and report commands, man pages, and the
+Python package anglegw (numpy columns, Dask batch processing of logs).")
 configure_file(debian/postinst ${CMAKE_CURRENT_BINARY_DIR}/debian/postinst COPYONLY)
 configure_file(debian/prerm ${CMAKE_CURRENT_BINARY_DIR}/debian/prerm COPYONLY)
 configure_file(debian/postrm ${CMAKE_CURRENT_BINARY_DIR}/debian/postrm COPYONLY)
@@ -86,7 +93,7 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${CMAKE_CURRENT_BINARY_DIR}/debian/postinst ${CMAKE_CURRENT_BINARY_DIR}/debian/prerm
     ${CMAKE_CURRENT_BINARY_DIR}/debian/postrm ${CMAKE_CURRENT_BINARY_DIR}/debian/conffiles)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
-# The package holds the default component only: the Python package (component `python`,
-# python/CMakeLists.txt) is installed by `cmake --install` but not packaged yet.
-set(CPACK_INSTALL_CMAKE_PROJECTS "${CMAKE_BINARY_DIR};${PROJECT_NAME};Unspecified;/")
+# Every component: the gateway (Unspecified) and, when built, the Python package (`python`,
+# python/CMakeLists.txt: /usr/lib/python3/dist-packages/anglegw).
+set(CPACK_INSTALL_CMAKE_PROJECTS "${CMAKE_BINARY_DIR};${PROJECT_NAME};ALL;/")
 include(CPack)

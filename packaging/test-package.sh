@@ -63,6 +63,10 @@ expect /usr/share/doc/anglegw/copyright
 expect /usr/share/doc/anglegw/changelog.gz
 expect /usr/share/doc/anglegw/README.md
 expect /usr/share/man/man1/anglegw.1.gz
+expect /usr/lib/python3/dist-packages/anglegw/__init__.py
+expect /usr/lib/python3/dist-packages/anglegw/batch.py
+grep -q "^/usr/lib/python3/dist-packages/anglegw/_core\.cpython-.*\.so$" <<<"$contents" || fail "package lacks the Python extension"
+dpkg-deb --field "$deb" Depends | grep -q "python3-numpy" || fail "Depends lacks python3-numpy: $(dpkg-deb --field "$deb" Depends)"
 for command in $("$build/bin/anglegw" --help | sed -n '/^Subcommands:/,/^$/p' | sed -n 's/^  \([a-z][a-z-]*\)  .*/\1/p'); do
   expect "/usr/share/man/man1/anglegw-$command.1.gz"
 done
@@ -99,6 +103,16 @@ for example in /usr/share/anglegw/configs/roles-*.toml; do
     { cat oem.err; fail "run --config $example from $work/use"; }
 done
 ok "every installed OEM example replayed from $work/use"
+# The installed Python package, from outside the tree, with Debian's interpreter.
+(cd "$work/use" && env -u PYTHONPATH /usr/bin/python3 -c "
+import anglegw
+assert anglegw.__file__.startswith('/usr/lib/python3/dist-packages/anglegw/'), anglegw.__file__
+db = anglegw.Database.load('/usr/share/anglegw/dbc/anglegw.dbc')
+log = anglegw.read_log('out.log')
+assert len(log) >= 1900, len(log)
+print(len(db.messages))
+") > py.out 2> py.err || { cat py.err; fail "import anglegw from the package"; }
+ok "the installed Python package reads the installed DBC and the replay's log"
 
 verify_err=$(systemd-analyze verify /lib/systemd/system/anglegw.service 2>&1 >/dev/null || true)
 [ -z "$verify_err" ] || fail "systemd-analyze verify anglegw.service: $verify_err"
