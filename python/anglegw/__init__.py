@@ -212,8 +212,10 @@ class CalibrationStore:
     def read(self) -> Calibration:
         return self._store.read()
 
-    def write(self, calibration: Calibration) -> None:
-        self._store.write(calibration)
+    def write(self, calibration: Calibration, unit_id: Optional[str] = None) -> None:
+        """Writes `calibration`, recording this store's sensor number and, when given, the sensor
+        unit (`calibrate --unit-id`): a gateway configured with another [[sensor]] unit_id refuses it."""
+        self._store.write(calibration, unit_id)
 
     def __repr__(self) -> str:
         return f"<anglegw.CalibrationStore {self.path}>"

@@ -13,6 +13,7 @@
 #include "anglegw/calib/saturation.hpp"
 #include "anglegw/calib/store.hpp"
 #include "anglegw/calib/store_lock.hpp"
+#include "anglegw/common/unit_id.hpp"
 #include "anglegw/dbc/embedded.hpp"
 #include "anglegw/dbc/parser.hpp"
 #include "anglegw/eol/calibrate.hpp"
@@ -241,6 +242,7 @@ Calibration from_store_json(const std::string& text) {
 
 struct Store {
   std::filesystem::path path;
+  int sensor = 1;
 };
 
 Calibration read_store(const Store& store) {
@@ -261,7 +263,14 @@ Calibration read_store(const Store& store) {
   return {std::move(loaded->calibration), {}};
 }
 
-void write_store(const Store& store, const Calibration& calibration) {
+void write_store(const Store& store, const Calibration& calibration, const std::optional<std::string>& unit_id) {
+  // The store records whose it is (the gateway refuses another sensor's or unit's store).
+  calib::SensorCalibration stored = calibration.stored;
+  stored.sensor_number = store.sensor;
+  if (unit_id) {
+    if (!is_valid_unit_id(*unit_id)) raise(Error::usage("unit_id must be 1 to 32 of A-Z a-z 0-9 . _ -"));
+    stored.unit_id = *unit_id;
+  }
   std::optional<Error> failed;
   {
     py::gil_scoped_release released;
@@ -269,7 +278,7 @@ void write_store(const Store& store, const Calibration& calibration) {
     auto lock = calib::StoreLock::acquire(store.path);
     if (!lock) {
       failed = calib::to_error(lock.error());
-    } else if (auto saved = calib::save_calibration(store.path, calibration.stored); !saved) {
+    } else if (auto saved = calib::save_calibration(store.path, stored); !saved) {
       failed = calib::to_error(saved.error()).with_context(store.path.string());
     }
   }
@@ -283,6 +292,10 @@ the fit's report (`report`: the dict of `anglegw calibrate --json`).)")
       .def_property_readonly("report_json", [](const Calibration& c) { return c.report_json; })
       .def_property_readonly("sets", &sets_of, "EOL parameter sets, one per temperature.")
       .def_property_readonly("zero_offset_deg", [](const Calibration& c) { return c.stored.zero_offset_deg; })
+      .def_property_readonly("sensor_number", [](const Calibration& c) { return c.stored.sensor_number; },
+                             "The sensor the store is for (0: not recorded).")
+      .def_property_readonly("unit_id", [](const Calibration& c) { return c.stored.unit_id; },
+                             "The sensor unit calibrated ('' : none recorded).")
       .def_property_readonly("radius_band", [](const Calibration& c) {
         return std::make_pair(c.stored.radius_band.min, c.stored.radius_band.max);
       })
@@ -313,11 +326,11 @@ void bind_calibration(py::module_& m) {
   m.def("_apply", &apply);
   py::class_<Store>(m, "_Store")
       .def(py::init([](const py::object& path, int sensor) {
-        return Store{calib::store_path_for(path_string(path), sensor)};
+        return Store{calib::store_path_for(path_string(path), sensor), sensor};
       }))
       .def_property_readonly("path", [](const Store& s) { return s.path.string(); })
       .def("read", &read_store)
-      .def("write", &write_store);
+      .def("write", &write_store, py::arg("calibration"), py::arg("unit_id") = py::none());
 }
 
 }  // namespace anglegw::python

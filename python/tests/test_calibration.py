@@ -121,6 +121,22 @@ def test_store_round_trip_and_the_cli_reads_it(cli, bench_logs, tmp_path):
     assert sensor2.path.endswith("anglegw-calib.sensor2.json")
 
 
+def test_a_store_records_its_sensor_and_unit_and_a_foreign_gateway_refuses_it(bench_logs, tmp_path):
+    cal = anglegw.calibrate(**bench_arrays(bench_logs["stepping"]))
+    store = anglegw.CalibrationStore(tmp_path / "anglegw-calib.json")
+    store.write(cal, unit_id="SN-A17")
+    back = store.read()
+    assert (back.sensor_number, back.unit_id) == (1, "SN-A17")
+    with pytest.raises(anglegw.UsageError, match="unit_id"):
+        store.write(cal, unit_id="no spaces")
+    config = tmp_path / "gateway.toml"
+    config.write_text('[[sensor]]\nunit_id = "SN-B02"\n')
+    with pytest.raises(anglegw.BadDataError, match="unit_id"):
+        anglegw.replay(bench_logs["stepping"], config=config, calib=store.path)
+    config.write_text('[[sensor]]\nunit_id = "SN-A17"\n')
+    assert anglegw.replay(bench_logs["stepping"], config=config, calib=store.path).stats["sensors"][0]["calibrated"]
+
+
 def test_a_corrupt_store_raises_with_the_reason(tmp_path):
     path = tmp_path / "store.json"
     path.write_text('{"schema": "anglegw-calibration", "version": 1}')
